@@ -46,7 +46,9 @@ import numpy as np
 from .mu_layout import MuLayout
 from .mu_osborne import osborne_block_scaling
 
-__all__ = ["DGBound", "dg_upper_bound", "scalings_from_osborne"]
+__all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "dual_level", "finish", "g_pieces",
+           "hamiltonian", "herm", "initial_frame", "moved", "rdot", "scalings_from_osborne",
+           "step_matrices"]
 
 KAPPA = 8.0           # growth of the smoothing parameter per continuation stage
 T_MAX = 1e9           # largest smoothing parameter (relative resolution 1e-9)
@@ -95,7 +97,8 @@ class DGBound:
     iterations: int
 
 
-def _herm(A):
+def herm(A):
+    """Conjugate transpose of the last two axes."""
     return A.conj().swapaxes(-1, -2)
 
 
@@ -120,12 +123,12 @@ def scalings_from_osborne(layout: MuLayout, M: np.ndarray):
 # evaluation of H and of the smoothed objective
 # ---------------------------------------------------------------------------------------------
 
-def _hamiltonian(X, Gt):
+def hamiltonian(X, Gt):
     """H = X^H X + j (Gt X - X^H Gt^H)."""
-    H = _herm(X) @ X
+    H = herm(X) @ X
     if Gt is not None:
         GX = Gt @ X
-        H = H + 1j * (GX - _herm(GX))
+        H = H + 1j * (GX - herm(GX))
     return H
 
 
@@ -140,7 +143,7 @@ def _weights(lam, teff):
     return w / w.sum(axis=1, keepdims=True)
 
 
-def _rdot(A, B):
+def rdot(A, B):
     """Re sum_ij conj(A[:, a, i, j]) B[:, b, i, j] for stacks (nw, pa, m, m), (nw, pb, m, m)."""
     nw = A.shape[0]
     Ar = np.ascontiguousarray(A).view(float).reshape(nw, A.shape[1], -1)
@@ -152,36 +155,40 @@ def _rdot(A, B):
 # derivatives of phi_t in the re-centred parameters
 # ---------------------------------------------------------------------------------------------
 
-def _group_pieces(g, Y, V, w):
-    """U~ = Y_k^H E Y_k, V~ = V_k^H E V_k for every D parameter of a group (stacked
-    (nw, nb*p, m, m)), and the same-block second-order term 4 Re <E Y_k, w E Y_k>."""
+def d_pieces(g, Y, V):
+    """U~ = Y_k^H E Y_k and V~ = V_k^H E V_k for every D parameter of a group (stacked
+    (nw, nb*p, m, m)): the parts of V^H (dA, dB) V for a unit change of the parameter (B on the
+    columns, A = X^H P X on the rows of its block); also E Y_k (None for full blocks)."""
     nw, _, m = Y.shape
     Yg = Y[:, g.zrows, :]                     # (nw, nb, c, m)
     Vg = V[:, g.wcols, :]                     # (nw, nb, r, m)
     if g.kind == "full":
-        U = _herm(Yg) @ Yg
-        Vt = _herm(Vg) @ Vg
-        diagU = np.einsum("wbjj->wbj", U).real
-        t1 = 4.0 * np.einsum("wbj,wj->wb", diagU, w)[:, :, None, None]
-        return U, Vt, t1
-    p = g.n_params
+        return herm(Yg) @ Yg, herm(Vg) @ Vg, None
     EY = g.basis_z[None, None] @ Yg[:, :, None]          # (nw, nb, p, c, m)
     EV = g.basis_w[None, None] @ Vg[:, :, None]
-    U = (_herm(Yg)[:, :, None] @ EY).reshape(nw, -1, m, m)
-    Vt = (_herm(Vg)[:, :, None] @ EV).reshape(nw, -1, m, m)
+    U = (herm(Yg)[:, :, None] @ EY).reshape(nw, -1, m, m)
+    Vt = (herm(Vg)[:, :, None] @ EV).reshape(nw, -1, m, m)
+    return U, Vt, EY
+
+
+def _same_block_term(g, U, EY, w):
+    """The same-block second-order term 4 Re <E Y_k, w E Y_k> of the exponential update."""
+    if g.kind == "full":
+        diagU = np.einsum("wbjj->wbj", U.reshape(U.shape[0], g.n_blocks, *U.shape[2:])).real
+        return 4.0 * np.einsum("wbj,wj->wb", diagU, w)[:, :, None, None]
+    nw, p = EY.shape[0], g.n_params
     A = EY.reshape(nw, g.n_blocks, p, -1)
     Aw = (EY * w[:, None, None, None, :]).reshape(nw, g.n_blocks, p, -1)
-    t1 = 4.0 * (A.conj() @ Aw.swapaxes(2, 3)).real
-    return U, Vt, t1
+    return 4.0 * (A.conj() @ Aw.swapaxes(2, 3)).real
 
 
-def _g_pieces(g, Y, V):
+def g_pieces(g, Y, V):
     """K = j (T - T^H), T = V_k^H E Y_k, for every G parameter of a real group."""
     nw, _, m = Y.shape
     Yg = Y[:, g.zrows, :]
     Vg = V[:, g.wcols, :]
-    T = (_herm(Vg)[:, :, None] @ (g.basis_w[None, None] @ Yg[:, :, None])).reshape(nw, -1, m, m)
-    return 1j * (T - _herm(T))
+    T = (herm(Vg)[:, :, None] @ (g.basis_w[None, None] @ Yg[:, :, None])).reshape(nw, -1, m, m)
+    return 1j * (T - herm(T))
 
 
 def _dk_weights(lam, w, teff):
@@ -200,28 +207,28 @@ def derivatives(layout: MuLayout, X, Gt, lam, V, teff):
     w = _weights(lam, teff)
     Us, Vs, T1 = [], [], []
     for g in layout.groups:
-        U, Vt, t1 = _group_pieces(g, Y, V, w)
-        Us.append(U), Vs.append(Vt), T1.append((g, t1))
+        U, Vt, EY = d_pieces(g, Y, V)
+        Us.append(U), Vs.append(Vt), T1.append((g, _same_block_term(g, U, EY, w)))
     U = np.concatenate(Us, axis=1)
     Vt = np.concatenate(Vs, axis=1)
     lsum = lam[:, :, None] + lam[:, None, :]
     HD = 2.0 * U - lsum[:, None] * Vt                          # dH/dtheta_a, V basis
-    Ks = [_g_pieces(g, Y, V) for g in layout.real_groups] if Gt is not None else []
+    Ks = [g_pieces(g, Y, V) for g in layout.real_groups] if Gt is not None else []
     Hall = np.concatenate([HD] + Ks, axis=1) if Ks else HD
     grad = np.einsum("wj,wpjj->wp", w, Hall).real
-    hess = _rdot(Hall, _dk_weights(lam, w, teff)[:, None] * Hall)
+    hess = rdot(Hall, _dk_weights(lam, w, teff)[:, None] * Hall)
     hess -= teff[:, None, None] * grad[:, :, None] * grad[:, None, :]
     wj = w[:, None, None, :]
     nd = layout.n_d
-    R = _rdot(Vt, (4.0 * wj) * U)
-    hess[:, :nd, :nd] += _rdot(Vt, (2.0 * wj * lsum[:, None]) * Vt) - R - R.swapaxes(1, 2)
+    R = rdot(Vt, (4.0 * wj) * U)
+    hess[:, :nd, :nd] += rdot(Vt, (2.0 * wj * lsum[:, None]) * Vt) - R - R.swapaxes(1, 2)
     for g, t1 in T1:
         p = g.n_params
         for b in range(g.n_blocks):
             sl = slice(g.d_offset + b * p, g.d_offset + (b + 1) * p)
             hess[:, sl, sl] += t1[:, b]
     if Ks:
-        CG = -_rdot(Vt, (2.0 * wj) * np.concatenate(Ks, axis=1))
+        CG = -rdot(Vt, (2.0 * wj) * np.concatenate(Ks, axis=1))
         hess[:, :nd, nd:] += CG
         hess[:, nd:, :nd] += CG.swapaxes(1, 2)
     return grad, hess, w, Y
@@ -288,25 +295,26 @@ class _Model:
 # certificate
 # ---------------------------------------------------------------------------------------------
 
-def _dual_bound(layout: MuLayout, Y, V, w):
-    """min_k lambda_min(W_k^-1 Z_k): a lower bound of the optimal beta^2 (module docstring)."""
-    nw = Y.shape[0]
+def dual_level(layout: MuLayout, Yw, Vw):
+    """min_k lambda_min(W_k^-1 Z_k) for W = Vw Vw^H, Z = Yw Yw^H (Yw = X Vw): a lower bound of
+    the optimal beta^2 when W satisfies the G-condition (module docstring)."""
+    nw = Yw.shape[0]
     out = np.full(nw, np.inf)
     for g in layout.groups:
-        Yg = Y[:, g.zrows, :] * np.sqrt(w)[:, None, None, :]
-        Vg = V[:, g.wcols, :] * np.sqrt(w)[:, None, None, :]
+        Yg = Yw[:, g.zrows, :]
+        Vg = Vw[:, g.wcols, :]
         if g.kind == "full":
             num = (Yg.real ** 2 + Yg.imag ** 2).sum(axis=(2, 3))
             den = (Vg.real ** 2 + Vg.imag ** 2).sum(axis=(2, 3))
             ratio = np.where(den > 1e-14, num / np.maximum(den, 1e-300), np.inf)
         else:
-            Z = Yg @ _herm(Yg)
-            W = Vg @ _herm(Vg)
+            Z = Yg @ herm(Yg)
+            W = Vg @ herm(Vg)
             tr = np.trace(W, axis1=2, axis2=3).real
             W = W + (1e-10 * tr + 1e-300)[:, :, None, None] * np.eye(g.rows)
             C = np.linalg.cholesky(W)
             Ci = np.linalg.inv(C)
-            ratio = np.linalg.eigvalsh(Ci @ Z @ _herm(Ci))[..., 0]
+            ratio = np.linalg.eigvalsh(Ci @ Z @ herm(Ci))[..., 0]
             ratio = np.where(tr > 1e-14, ratio, np.inf)
         out = np.minimum(out, ratio.min(axis=1))
     return out
@@ -321,7 +329,8 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec):
         g = np.where(lb > 0, best / np.sqrt(np.maximum(lb, 1e-300)) - 1.0, np.inf)
         return np.where(g >= -1e-9, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
 
-    dual = rel(_dual_bound(layout, Y, V, w))
+    sw = np.sqrt(w)[:, None, :]
+    dual = rel(dual_level(layout, Y * sw, V * sw))
     smooth = rel(_phi(lam, teff) - ndec - np.log(lam.shape[1]) / teff)
     if not layout.mixed:
         return np.minimum(dual, smooth)
@@ -332,14 +341,23 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec):
 # moving the scalings
 # ---------------------------------------------------------------------------------------------
 
-def _expm_herm(S):
+def exp_pair(lam):
+    """exp and its inverse on eigenvalues: the logarithmic update D <- exp(L) D."""
+    e = np.exp(lam)
+    return e, 1.0 / e
+
+
+def _hermitian_pair(S, pair):
+    """f(S) and f(S)^-1 for Hermitian S (one eigendecomposition), f given on eigenvalues."""
     lam, U = np.linalg.eigh(S)
-    return (U * np.exp(lam)[..., None, :]) @ _herm(U)
+    fp, fm = pair(lam)
+    return (U * fp[..., None, :]) @ herm(U), (U * fm[..., None, :]) @ herm(U)
 
 
-def _step_matrices(layout: MuLayout, theta):
-    """exp(L(theta)) and its inverse (nw, n, n), exp(R(theta)) and its inverse (nw, m, m), and
-    dGt (nw, m, n); the inverses are the exponentials of -L, -R (no matrix inversion)."""
+def step_matrices(layout: MuLayout, theta, pair=exp_pair):
+    """f(L(theta)) and its inverse (nw, n, n), f(R(theta)) and its inverse (nw, m, m), and
+    dGt (nw, m, n), for the update D <- f(L) D given on eigenvalues by ``pair`` (the
+    exponential here; ``(1 + l)^(1/2)`` for the affine update of :mod:`.mu_upper_centers`)."""
     nw = theta.shape[0]
     eL, eLi = (np.zeros((nw, layout.n, layout.n), complex) for _ in range(2))
     eR, eRi = (np.zeros((nw, layout.m, layout.m), complex) for _ in range(2))
@@ -349,12 +367,12 @@ def _step_matrices(layout: MuLayout, theta):
         for b in range(g.n_blocks):
             zr, wc = g.zrows[b], g.wcols[b]
             if g.kind == "full":
-                e = np.exp(c[:, b, 0])[:, None]
-                eL[:, zr, zr], eLi[:, zr, zr] = e, 1.0 / e
-                eR[:, wc, wc], eRi[:, wc, wc] = e, 1.0 / e
+                ep, em = pair(c[:, b, 0])
+                eL[:, zr, zr], eLi[:, zr, zr] = ep[:, None], em[:, None]
+                eR[:, wc, wc], eRi[:, wc, wc] = ep[:, None], em[:, None]
             else:
                 S = np.einsum("wp,pij->wij", c[:, b], g.basis_w)
-                ep, em = _expm_herm(S), _expm_herm(-S)
+                ep, em = _hermitian_pair(S, pair)
                 eL[:, zr[:, None], zr[None, :]], eLi[:, zr[:, None], zr[None, :]] = ep, em
                 eR[:, wc[:, None], wc[None, :]], eRi[:, wc[:, None], wc[None, :]] = ep, em
     dG = None
@@ -370,8 +388,9 @@ def _step_matrices(layout: MuLayout, theta):
 
 
 @dataclass
-class _State:
-    """Scalings (D_l, D_r^-1, D_r^H kept for G) and the scaled matrices of one batch."""
+class Frame:
+    """Scalings (D_l, D_r, Ghat in the original coordinates) and the scaled matrices of one
+    batch: X = D_l M D_r^-1, Gt = D_r^-H Ghat D_l^-1, and the eigen-decomposition of H(X, Gt)."""
 
     Dl: np.ndarray
     Dr: np.ndarray
@@ -382,34 +401,41 @@ class _State:
     V: np.ndarray
 
     def take(self, idx):
-        return _State(*(None if a is None else a[idx] for a in
+        return Frame(*(None if a is None else a[idx] for a in
                         (self.Dl, self.Dr, self.Gh, self.X, self.Gt, self.lam, self.V)))
 
-    def put(self, idx, other: "_State"):
+    def put(self, idx, other: "Frame"):
         for name in ("Dl", "Dr", "Gh", "X", "Gt", "lam", "V"):
             a = getattr(self, name)
             if a is not None:
                 a[idx] = getattr(other, name)
 
 
-def _initial_state(M, Dl, Dr, Gh):
+def initial_frame(M, Dl, Dr, Gh) -> Frame:
+    """The frame of the scalings (Dl, Dr, Gh) for the matrices M."""
     X = Dl @ M @ np.linalg.inv(Dr)
     Gt = None
     if Gh is not None:
-        Gt = _herm(np.linalg.inv(Dr)) @ Gh @ np.linalg.inv(Dl)
-    lam, V = np.linalg.eigh(_hamiltonian(X, Gt))
-    return _State(Dl.copy(), Dr.copy(), None if Gh is None else Gh.copy(), X, Gt, lam, V)
+        Gt = herm(np.linalg.inv(Dr)) @ Gh @ np.linalg.inv(Dl)
+    lam, V = np.linalg.eigh(hamiltonian(X, Gt))
+    return Frame(Dl.copy(), Dr.copy(), None if Gh is None else Gh.copy(), X, Gt, lam, V)
 
 
-def _moved(layout: MuLayout, st: _State, theta) -> _State:
-    """New state after the step theta (re-centred update, module docstring)."""
-    eL, eLi, eR, eRi, dG = _step_matrices(layout, theta)
+def moved(layout: MuLayout, st: Frame, theta, pair=exp_pair) -> Frame:
+    """New frame after the step theta (re-centred update ``D <- f(L) D``, ``Gt <- Gt + dG``,
+    module docstring); ``pair`` as in :func:`step_matrices`."""
+    return apply_step(st, step_matrices(layout, theta, pair))
+
+
+def apply_step(st: Frame, mats) -> Frame:
+    """The frame moved by the step matrices ``mats`` of :func:`step_matrices`."""
+    eL, eLi, eR, eRi, dG = mats
     X = eL @ st.X @ eRi
     Dl = eL @ st.Dl
     Dr = eR @ st.Dr
     Gh = Gt = None
     if st.Gh is not None:
-        Gh = st.Gh + _herm(st.Dr) @ dG @ st.Dl
+        Gh = st.Gh + herm(st.Dr) @ dG @ st.Dl
         Gt = eRi @ (st.Gt + dG) @ eLi
     # the common scale of D is free: keep it near one (Ghat scales with its square)
     c = np.abs(Dl).max(axis=(1, 2))
@@ -417,19 +443,19 @@ def _moved(layout: MuLayout, st: _State, theta) -> _State:
     Dl, Dr = Dl / c[:, None, None], Dr / c[:, None, None]
     if Gh is not None:
         Gh = Gh / c[:, None, None] ** 2
-    H = _hamiltonian(X, Gt)
+    H = hamiltonian(X, Gt)
     bad = ~np.isfinite(H).all(axis=(1, 2))
     H[bad] = np.eye(H.shape[1])
     lam, V = np.linalg.eigh(H)
     lam[bad] = np.inf                        # rejected by the trust region
-    return _State(Dl, Dr, Gh, X, Gt, lam, V)
+    return Frame(Dl, Dr, Gh, X, Gt, lam, V)
 
 
 # ---------------------------------------------------------------------------------------------
 # driver
 # ---------------------------------------------------------------------------------------------
 
-def _trust_region(layout, st: _State, ia, model: _Model, sv, teff, radius):
+def _trust_region(layout, st: Frame, ia, model: _Model, sv, teff, radius):
     """Trust-region iterations on phi_t for the points ``ia`` (parameters scaled by ``sv``):
     a step is accepted when it achieves at least 1e-4 of the predicted decrease; the radius
     doubles after a good boundary step and shrinks fourfold after a poor or rejected one.
@@ -447,7 +473,7 @@ def _trust_region(layout, st: _State, ia, model: _Model, sv, teff, radius):
         shrink = np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))
         d *= shrink[:, None]
         pred *= shrink
-        new = _moved(layout, cur.take(pend), d)
+        new = moved(layout, cur.take(pend), d)
         act = _phi(new.lam, teff[pend]) - f0[pend]
         ratio = act / np.minimum(pred, -1e-300)
         ok = np.isfinite(act) & (act < 0) & (ratio > 1e-4)
@@ -474,7 +500,7 @@ def _param_scale(layout: MuLayout, lam):
     return sv
 
 
-def _local_model(layout: MuLayout, cur: _State, t):
+def _local_model(layout: MuLayout, cur: Frame, t):
     """Quadratic model of phi_t at ``cur`` (smoothing parameter ``t`` relative to
     lambda_max); returns the model, the parameter units, t', and the certificate pieces."""
     teff = t / cur.lam[:, -1]
@@ -485,7 +511,7 @@ def _local_model(layout: MuLayout, cur: _State, t):
 
 
 def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 1e-4,
-                   max_iter: int = 100) -> DGBound:
+                   max_iter: int = 100, target=None) -> DGBound:
     """Minimise the D (complex) or D,G (mixed) scaling bound on every matrix of ``M``.
 
     Parameters
@@ -498,15 +524,19 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         Relative optimality gap at which a point stops.
     max_iter : int
         Newton iterations for the batch.
+    target : array_like (nw,) or None
+        Decision level: a point stops (counted as converged) once its bound is below it.
     """
     nw = M.shape[0]
-    st = _initial_state(M, *(start if start is not None else scalings_from_osborne(layout, M)))
+    level = None if target is None else np.asarray(target, float) ** 2
+    st = initial_frame(M, *(start if start is not None else scalings_from_osborne(layout, M)))
     best_lam = st.lam[:, -1].copy()
     best = st.take(np.arange(nw))
     t = np.full(nw, T_COLD if start is None else T_WARM)
     radius = np.full(nw, RAD_START)
     gap = np.where(best_lam > 1e-300 * (1.0 + np.abs(M).max(axis=(1, 2)) ** 2), np.inf, 0.0)
-    active = gap > 0
+    decided = np.zeros(nw, bool) if level is None else best_lam < level
+    active = (gap > 0) & ~decided
     it = 0
     while active.any() and it < max_iter:
         it += 1
@@ -539,15 +569,18 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         vanished = best_lam[ia] <= 0.0           # mixed bound reached 0: mu = 0 is certified
         gap[ia[vanished]] = 0.0
         active[ia[failed | vanished]] = False
-    return _finish(M, best, gap, tol, it)
+        if level is not None:
+            below = best_lam[ia] < level[ia]
+            decided[ia[below]] = True
+            active[ia[below]] = False
+    return finish(M, best, gap, (gap <= tol) | decided, it)
 
 
-def _finish(M, best: _State, gap, tol, it) -> DGBound:
+def finish(M, best: Frame, gap, converged, it) -> DGBound:
     """Recompute the bound from the returned scalings (so that the certificate is exact)."""
     X = best.Dl @ M @ np.linalg.inv(best.Dr)
-    Gt = None if best.Gh is None else _herm(np.linalg.inv(best.Dr)) @ best.Gh @ np.linalg.inv(best.Dl)
-    lam, V = np.linalg.eigh(_hamiltonian(X, Gt))
+    Gt = None if best.Gh is None else herm(np.linalg.inv(best.Dr)) @ best.Gh @ np.linalg.inv(best.Dl)
+    lam, V = np.linalg.eigh(hamiltonian(X, Gt))
     upper = np.sqrt(np.maximum(lam[:, -1], 0.0))
-    converged = gap <= tol
     return DGBound(upper=upper, gap=gap, converged=converged, Dl=best.Dl, Dr=best.Dr, Gh=best.Gh,
                    X=X, v_top=V[:, :, -1], iterations=it)

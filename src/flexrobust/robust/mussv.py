@@ -5,12 +5,15 @@ mu (000 App. A.3; Packard & Doyle 1993) of ``M`` for the structure ``Delta`` is
 ``||Delta||_inf <= 1/beta`` holds iff ``sup_w mu(M(jw)) < beta`` (000 App. A.3, "Theorem: Robust
 Stability"; 001 eq. (15) for the robust-performance test).
 
-This module orchestrates three kernels, each in its own module:
+This module orchestrates four kernels, each in its own module:
 
 - :mod:`.mu_osborne` — block Osborne balancing, the starting D scaling;
 - :mod:`.mu_upper_dg` — the D-scaling bound (complex blocks) and the D,G bound of Fan, Tits &
   Doyle (1991) / Young, Newlin & Doyle (1995) for real blocks (the bound SLICOT AB13MD
   computes), minimised by a smoothed Newton method;
+- :mod:`.mu_upper_centers` — the same D,G bound where a repeated real scalar block is present
+  (its optimal D is often singular there), by path following on the analytic centres of the
+  LMI;
 - :mod:`.mu_lower_power` — the power algorithms of Packard & Doyle (complex) and Young & Doyle
   (mixed), returning a destabilising perturbation.
 
@@ -36,6 +39,7 @@ from ..lti.grids import frequency_grid
 from ..uncertain.blocks import BlockStructure, as_block_structure
 from .mu_layout import MuLayout
 from .mu_lower_power import power_lower_bound
+from .mu_upper_centers import centers_upper_bound
 from .mu_upper_dg import dg_upper_bound
 
 __all__ = ["MuResult", "MuScalings", "mussv", "mu_upper_bound"]
@@ -284,6 +288,21 @@ def _start_from(init, structure, nw):
     return Dl, Dr, Gh
 
 
+def _check_target(target, nw):
+    """Decision levels (nw,) or None."""
+    if target is None:
+        return None
+    try:
+        t = np.asarray(target, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"target must be a number or one number per frequency; got "
+                         f"{type(target).__name__}") from exc
+    if t.size not in (1, nw) or not np.all(np.isfinite(t) & (t > 0)):
+        raise InputError(f"target must be positive and finite, one value or one per frequency "
+                         f"({nw}); got {t.size} values")
+    return np.broadcast_to(t, (nw,)).copy()
+
+
 def _check_options(tol, max_iter):
     if not (isinstance(tol, (float, int)) and 0 < tol < 1):
         raise InputError(f"tol must be a number in (0, 1); got {tol!r}")
@@ -322,14 +341,23 @@ def _per_block(structure, layout, Dl, Dr, Gh):
     return d, g
 
 
-def _solve(layout, A, start, tol, max_iter, want_lower):
+def _upper_kernel(layout: MuLayout):
+    """The upper-bound kernel: path following on the analytic centres where a repeated real
+    scalar block is present (:mod:`.mu_upper_centers`), the smoothed Newton method otherwise."""
+    repeated_real = any(g.kind == "real" and g.rows > 1 for g in layout.groups)
+    return centers_upper_bound if repeated_real else dg_upper_bound
+
+
+def _solve(layout, A, start, tol, max_iter, want_lower, target=None):
     """Upper then lower bound, in chunks of _CHUNK frequencies; returns a dict of arrays."""
     keys = ("upper", "gap", "converged", "Dl", "Dr", "Gh", "lower", "delta")
     out = {k: [] for k in keys}
+    kernel = _upper_kernel(layout)
     for i in range(0, A.shape[0], _CHUNK):
         sl = slice(i, min(i + _CHUNK, A.shape[0]))
         st = None if start is None else tuple(None if x is None else x[sl] for x in start)
-        ub = dg_upper_bound(layout, A[sl], st, tol=tol, max_iter=max_iter)
+        ub = kernel(layout, A[sl], st, tol=tol, max_iter=max_iter,
+                    target=None if target is None else target[sl])
         log.debug("mussv: %d frequencies in %d Newton iterations", A[sl].shape[0], ub.iterations)
         if want_lower:
             lb = power_lower_bound(layout, ub.X, ub.v_top, ub.upper)
@@ -346,16 +374,17 @@ def _solve(layout, A, start, tol, max_iter, want_lower):
     return {k: (None if v[0] is None else np.concatenate(v, axis=0)) for k, v in out.items()}
 
 
-def _solve_along_grid(layout, A, tol, max_iter, want_lower):
+def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
     """Warm start along the grid: every _STRIDE-th frequency from Osborne balancing, the
     others from the scalings of their nearest solved neighbour."""
     nw = A.shape[0]
     coarse = np.unique(np.r_[np.arange(0, nw, _STRIDE), nw - 1])
     rest = np.setdiff1d(np.arange(nw), coarse)
-    first = _solve(layout, A[coarse], None, tol, max_iter, want_lower)
+    pick = (lambda idx: None if target is None else target[idx])
+    first = _solve(layout, A[coarse], None, tol, max_iter, want_lower, pick(coarse))
     near = np.abs(rest[:, None] - coarse[None, :]).argmin(axis=1)
     start = tuple(None if first[k] is None else first[k][near] for k in ("Dl", "Dr", "Gh"))
-    second = _solve(layout, A[rest], start, tol, max_iter, want_lower)
+    second = _solve(layout, A[rest], start, tol, max_iter, want_lower, pick(rest))
     out = {}
     for k, v in first.items():
         if v is None:
@@ -368,7 +397,7 @@ def _solve_along_grid(layout, A, tol, max_iter, want_lower):
 
 
 def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lower: bool = True,
-          init=None, grid_warm_start: bool | None = None) -> MuResult:
+          init=None, grid_warm_start: bool | None = None, target=None) -> MuResult:
     """Upper and lower bounds of the structured singular value.
 
     Parameters
@@ -396,6 +425,12 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
         Solve every 4th frequency first and start the others from their nearest neighbour's
         scalings. Default: on for frequency responses (LTI, FRD, or a stack with ``omega``)
         without ``init``.
+    target : float or array_like (nw,), optional
+        Decision level for inner loops that only compare the bound with a level (robust
+        stability tests, bisections): a frequency stops as soon as its upper bound is below its
+        target, or (repeated real blocks) the optimum of the bound is estimated above it; such
+        frequencies count as converged. The bound stays a valid certificate; it is optimal to
+        ``tol`` only where it is not decided earlier.
 
     Returns
     -------
@@ -406,7 +441,8 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
     DimensionError
         ``M`` does not fit the block structure (the message gives both shapes).
     InputError
-        Invalid blocks, NaN/inf or empty ``M``, bad options.
+        Invalid blocks, NaN/inf or empty ``M``, bad options (``target`` not positive, or not
+        one value or one per frequency).
 
     Examples
     --------
@@ -423,11 +459,12 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
     layout = MuLayout(structure)
     nw = A.shape[0]
     start = None if init is None else _start_from(init, structure, nw)
+    levels = _check_target(target, nw)
     along = (w is not None) if grid_warm_start is None else bool(grid_warm_start)
     if along and start is None and nw >= 2 * _STRIDE:
-        out = _solve_along_grid(layout, A, float(tol), int(max_iter), lower)
+        out = _solve_along_grid(layout, A, float(tol), int(max_iter), lower, levels)
     else:
-        out = _solve(layout, A, start, float(tol), int(max_iter), lower)
+        out = _solve(layout, A, start, float(tol), int(max_iter), lower, levels)
     conv, gap = out["converged"], out["gap"]
     if not conv.all():
         warnings.warn(f"mussv: the upper bound did not reach tol={tol:g} at {int((~conv).sum())}"
@@ -448,12 +485,16 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
     return MuResult(out["upper"], out["lower"], w, structure, scal, out["delta"], gap, conv)
 
 
-def mu_upper_bound(M, blocks, *, tol: float = 1e-3, max_iter: int = 50) -> np.ndarray:
+def mu_upper_bound(M, blocks, *, tol: float = 1e-3, max_iter: int = 50, target=None,
+                   init=None) -> np.ndarray:
     """Upper bounds only, as an array over the stack, for inner loops (bisections, interval
     certification). Any scaling the optimiser stops at is a valid certificate, so
     non-convergence only loosens the bound and is not reported here; code that publishes a
-    number to the user calls :func:`mussv`, which warns."""
+    number to the user calls :func:`mussv`, which warns. ``target`` and ``init`` as in
+    :func:`mussv` (inner loops that need the scalings for the next warm start call
+    :func:`mussv` with ``lower=False``)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NumericalWarning)
-        res = mussv(M, blocks, tol=tol, max_iter=max_iter, lower=False)
+        res = mussv(M, blocks, tol=tol, max_iter=max_iter, lower=False, target=target,
+                    init=init)
     return np.atleast_1d(res.upper)
