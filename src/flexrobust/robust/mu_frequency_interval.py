@@ -25,15 +25,19 @@ which at ``nu = 0`` (infinite frequency) is ``D``. Then for a level ``k``: if th
 bound of the augmented matrix with the rows of ``y`` multiplied by ``k`` is below 1, no
 perturbation with ``||Delta|| <= k`` makes the loop singular at any frequency of the interval,
 i.e. the stability margin is at least ``k`` there. :func:`interval_margin_bounds` bisects ``k``
-per interval (batched) and splits the worst intervals (branch and bound).
+per interval (batched) and splits the worst intervals (branch and bound); the halves of an
+interval start the optimiser from its scalings.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
+from ..errors import NumericalWarning
 from ..uncertain.blocks import Block, BlockStructure
-from .mussv import mu_upper_bound
+from .mussv import mussv
 
 __all__ = ["interval_margin_bounds"]
 
@@ -60,21 +64,27 @@ def _tail(A, B, C, D, lo, hi, w_n):
     return np.concatenate([np.concatenate([N11, N12], 2), np.concatenate([N21, N22], 2)], 1)
 
 
-def _certified(N, blocks_aug, n_freq, k):
+def _certified(N, blocks_aug, n_freq, k, init=None):
     """True where the mixed-mu upper bound proves level ``k`` (a loose optimality tolerance is
-    enough: any feasible scaling is a valid certificate)."""
+    enough: any feasible scaling is a valid certificate, and each matrix stops as soon as its
+    bound is below 1 or estimated unable to get there), and the scalings reached (the warm
+    start of the next, narrower intervals)."""
     Nk = N.copy()
     Nk[:, n_freq:, :] *= k[:, None, None]
-    return mu_upper_bound(Nk, blocks_aug, tol=1e-2, max_iter=40) < 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumericalWarning)
+        res = mussv(Nk, blocks_aug, tol=1e-2, max_iter=40, lower=False, target=1.0, init=init)
+    return np.atleast_1d(res.upper) < 1.0, res.scalings
 
 
-def _levels(N, blocks_aug, n_freq, k_lo, k_hi, steps):
-    """Per-matrix bisection (in log k) of the certified level; 0 where even ``k_lo`` fails."""
+def _levels(N, blocks_aug, n_freq, k_lo, k_hi, steps, init=None):
+    """Per-matrix bisection (in log k) of the certified level; 0 where even ``k_lo`` fails.
+    Every step starts from the scalings of the previous one."""
     lo, hi = k_lo.copy(), k_hi.copy()
-    base = _certified(N, blocks_aug, n_freq, lo)
+    base, sc = _certified(N, blocks_aug, n_freq, lo, init)
     for _ in range(steps):
         mid = np.sqrt(lo * hi)
-        ok = _certified(N, blocks_aug, n_freq, mid)
+        ok, sc = _certified(N, blocks_aug, n_freq, mid, sc)
         lo = np.where(ok, mid, lo)
         hi = np.where(ok, hi, mid)
     return np.where(base, lo, 0.0)
@@ -121,17 +131,19 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
     w_n = float(grid[-1])
     target = (1.0 - rtol) * float(k_max)
     pending = [(0, float(a), float(b)) for a, b in zip(grid[:-1], grid[1:])] + [(1, 0.0, 1.0)]
+    init = None                          # the halves of an interval start from its scalings
     for _ in range(max_rounds):
         N = _matrices(A, B, C, D, pending, w_n)
-        ok = _certified(N, blocks_aug, n, np.full(len(pending), target))
-        failing = [p for p, good in zip(pending, ok) if not good]
+        ok, sc = _certified(N, blocks_aug, n, np.full(len(pending), target), init)
+        bad = np.flatnonzero(~ok)
+        failing = [pending[i] for i in bad]
         if not failing:
             return target
         if 2 * len(failing) > max_intervals:
-            pending = failing
+            pending, init = failing, sc.select(bad)
             break
-        pending = _split(failing)
+        pending, init = _split(failing), sc.select(np.repeat(bad, 2))
     N = _matrices(A, B, C, D, pending, w_n)
     levels = _levels(N, blocks_aug, n, np.full(len(pending), 1e-6 * target),
-                     np.full(len(pending), target), steps)
+                     np.full(len(pending), target), steps, init)
     return float(levels.min())

@@ -127,6 +127,33 @@ class MuScalings:
         return MuScalings(self.structure, tuple(pick(x) for x in self.d),
                           tuple(pick(x) for x in self.g))
 
+    def replaced(self, index, other: "MuScalings") -> "MuScalings":
+        """These scalings with the frequencies ``index`` replaced by ``other`` (scalings for
+        those frequencies, e.g. from a call on a subset): the bookkeeping of warm starts in
+        inner loops that re-solve only some frequencies."""
+        if self.single or other.structure != self.structure:
+            raise InputError("replaced needs scalings over frequencies with the same structure")
+
+        def put(a, b):
+            if a is None:
+                return None
+            out = np.array(a, copy=True)
+            out[index] = b
+            return out
+        return MuScalings(self.structure, tuple(put(a, b) for a, b in zip(self.d, other.d)),
+                          tuple(put(a, b) for a, b in zip(self.g, other.g)))
+
+    @staticmethod
+    def concatenate(parts) -> "MuScalings":
+        """Scalings over frequencies joined along the frequency axis (same structure)."""
+        parts = list(parts)
+        if not parts or any(p.single or p.structure != parts[0].structure for p in parts):
+            raise InputError("concatenate needs scalings over frequencies with one structure")
+        join = (lambda arrays: None if arrays[0] is None else np.concatenate(arrays, axis=0))
+        return MuScalings(parts[0].structure,
+                          tuple(join([p.d[k] for p in parts]) for k in range(len(parts[0].d))),
+                          tuple(join([p.g[k] for p in parts]) for k in range(len(parts[0].g))))
+
     def left(self) -> np.ndarray:
         """``D_l``: ``(nw, n, n)`` (``(n, n)`` for one matrix)."""
         return self._squeeze(self._dense()[0])

@@ -53,6 +53,7 @@ log = logging.getLogger(__name__)
 
 _AXIS_TOL = 1e-9          # |Re p| (relative to max(1, |p|)) below this counts as on the axis
 _MAX_VERTEX_PARAMS = 10
+_REAL_SWEEP_ITER = 30     # optimiser iterations per pointwise bound, purely real structures
 
 
 @dataclass(frozen=True)
@@ -129,9 +130,11 @@ def _mu_sweep(M11, blocks, omega):
         Mw = freqresp(M11, w)
         Mw[w == 0] = Mw[w == 0].real                  # exactly real at DC (real mu is
         with warnings.catch_warnings():               # discontinuous at real matrices)
-            if quiet:
-                warnings.simplefilter("ignore", NumericalWarning)
-            res = mussv(Mw, blocks, tol=1e-3)
+            if quiet:    # not the certificate, and their D,G optimum is degenerate: a short
+                warnings.simplefilter("ignore", NumericalWarning)  # optimisation, warm-
+                res = mussv(Mw, blocks, w, tol=1e-3, max_iter=_REAL_SWEEP_ITER)  # started
+            else:                                                  # along the grid
+                res = mussv(Mw, blocks, tol=1e-3)
         return {"upper": np.atleast_1d(res.upper), "lower": np.atleast_1d(res.lower),
                 "delta": np.asarray(res.delta).reshape((w.size,) + blocks.delta_shape)}
     return evaluate, Sweep(omega, evaluate(omega))
