@@ -423,6 +423,16 @@ def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
     return out
 
 
+def _bounds_met(out, tol):
+    """Convergence and gap of the upper bound, also where the lower bound meets it
+    (``upper / lower - 1 <= tol``: then the scaling bound is optimal to ``tol``, since
+    ``lower <= mu <= optimal bound <= upper``)."""
+    lo, up = out["lower"], out["upper"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        met = np.where(lo > 0, up / np.where(lo > 0, lo, 1.0) - 1.0, np.inf)
+    return out["converged"] | (met <= tol), np.minimum(out["gap"], np.maximum(met, 0.0))
+
+
 def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lower: bool = True,
           init=None, grid_warm_start: bool | None = None, target=None) -> MuResult:
     """Upper and lower bounds of the structured singular value.
@@ -492,12 +502,6 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
         out = _solve_along_grid(layout, A, float(tol), int(max_iter), lower, levels)
     else:
         out = _solve(layout, A, start, float(tol), int(max_iter), lower, levels)
-    conv, gap = out["converged"], out["gap"]
-    if not conv.all():
-        warnings.warn(f"mussv: the upper bound did not reach tol={tol:g} at {int((~conv).sum())}"
-                      f" of {nw} frequencies (largest estimated gap {np.max(gap):.3g}); the "
-                      "bounds are valid but may be loose - raise max_iter or tol",
-                      NumericalWarning, stacklevel=2)
     d, g = _per_block(structure, layout, out["Dl"], out["Dr"], out["Gh"])
     sq = (lambda a: a[0]) if single else (lambda a: a)
     scal = MuScalings(structure, tuple(sq(x) for x in d),
@@ -506,6 +510,12 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
     out["upper"] = np.sqrt(np.maximum(MuScalings(structure, tuple(d), tuple(g))._lambda_max(A),
                                       0.0))
     out["lower"] = np.minimum(out["lower"], out["upper"])
+    conv, gap = _bounds_met(out, tol)
+    if not conv.all():
+        warnings.warn(f"mussv: the upper bound did not reach tol={tol:g} at {int((~conv).sum())}"
+                      f" of {nw} frequencies (largest estimated gap {np.max(gap):.3g}); the "
+                      "bounds are valid but may be loose - raise max_iter or tol",
+                      NumericalWarning, stacklevel=2)
     if single:
         return MuResult(float(out["upper"][0]), float(out["lower"][0]), w, structure, scal,
                         out["delta"][0], float(gap[0]), bool(conv[0]))
