@@ -33,10 +33,11 @@ import numpy as np
 
 from ..errors import DimensionError, InputError, ModelError
 from ._jit import kernel
-from .harmonic_drive import (D_A1, D_A2, D_ASW, D_JM, D_KIND, D_KSW, D_N, D_RATIO, DRIVE_LEN,
-                             KIND_TORQUE, HarmonicDriveJoint, HarmonicDriveParameters,
-                             drive_jacobian, drive_torques, motor_acceleration, reversal_guard,
-                             reversal_jump, stick_guard, stick_jump, stiffness_energy)
+from .harmonic_drive import (D_A1, D_A2, D_ASW, D_JM, D_KIND, D_KSW, D_N, D_RATIO,
+                             DRIVE_GUARDS, DRIVE_LEN, DRIVE_MEMORY, FREE, KIND_TORQUE,
+                             MEMORY_NAMES, HarmonicDriveJoint, HarmonicDriveParameters,
+                             drive_guards, drive_jacobian, drive_jump, drive_torques,
+                             initial_memory, motor_acceleration, stiffness_energy)
 from .hybrid_rk import GUARD_SIG, JUMP_SIG, RHS_SIG, HybridPlant, make_kernels
 from .serial_chain import (CHAIN_COLUMNS, WORK_COLUMNS, SerialChain, chain_dynamics,
                            chain_potential_energy, cholesky_solve)
@@ -86,13 +87,13 @@ class LinearSpringDrive:
     def max_tangent_stiffness(self) -> float:
         return self.stiffness
 
-    def drive_block(self, event_tolerance: float) -> np.ndarray:
+    def drive_block(self) -> np.ndarray:
         """Kernel vector: an HD block with ``N = r``, a linear curve, no friction and torque
         input (module docstring of :mod:`~flexrobust.models.harmonic_drive`)."""
         blk = HarmonicDriveParameters(N=self.gear_ratio, a1=0.0, a2=self.stiffness, k_sw=0.0,
                                       B_f=0.0, gamma=0.0, tau_fc=0.0, tau_static=0.0,
                                       J_wg=self.rotor_inertia, B_v=self.motor_viscous,
-                                      damping=self.damping).drive_block(event_tolerance)
+                                      damping=self.damping).drive_block()
         blk[D_KIND] = KIND_TORQUE
         return blk
 
@@ -123,9 +124,10 @@ def _layout(p):
 
 @kernel(inline=True)
 def _memory(x, p, n, i):
+    # (q_rev, tau_rev, dir, friction mode, amplifier mode) of drive i
     if p[1] != 0.0:
-        return x[4 * n + i], x[5 * n + i], x[6 * n + i]
-    return 0.0, 0.0, 1.0
+        return x[4 * n + i], x[5 * n + i], x[6 * n + i], x[7 * n + i], x[8 * n + i]
+    return 0.0, 0.0, 1.0, 1.0, FREE
 
 
 @kernel(RHS_SIG)
@@ -139,11 +141,11 @@ def _robot_rhs(x, u, p, dx, w):
     chain_dynamics(chain, p[g0:d0], x[0:n], x[2 * n:3 * n], M, h, w[0:n])
     for i in range(n):
         blk = p[d0 + DRIVE_LEN * i:d0 + DRIVE_LEN * (i + 1)]
-        qr, tr, s = _memory(x, p, n, i)
+        mem = _memory(x, p, n, i)
         t_link, applied, _, _, _ = drive_torques(blk, x[i], x[n + i], x[2 * n + i],
-                                                 x[3 * n + i], u[i], qr, tr, s)
+                                                 x[3 * n + i], u[i], mem)
         rhs[i] = t_link - h[i] - p[b0 + i] * x[2 * n + i]
-        dx[3 * n + i] = motor_acceleration(blk, applied, x[3 * n + i])
+        dx[3 * n + i] = motor_acceleration(blk, applied, x[3 * n + i], mem[3])
         dx[i] = x[2 * n + i]
         dx[n + i] = x[3 * n + i]
     if cholesky_solve(M, rhs, sol):
@@ -161,10 +163,8 @@ def _robot_guard(x0, x, u, p, g, w):
     n, c0, g0, d0, b0 = _layout(p)
     for i in range(n):
         blk = p[d0 + DRIVE_LEN * i:d0 + DRIVE_LEN * (i + 1)]
-        s = x[6 * n + i] if p[1] != 0.0 else 1.0
-        dq = (x[3 * n + i] - blk[D_RATIO] * x[2 * n + i]) / blk[D_N]
-        g[i] = reversal_guard(blk, s, dq)
-        g[n + i] = stick_guard(blk, x0[3 * n + i], x[3 * n + i])
+        g[i], g[n + i], g[2 * n + i] = drive_guards(
+            blk, (x[i], x[n + i], x[2 * n + i], x[3 * n + i]), u[i], _memory(x, p, n, i))
 
 
 @kernel(JUMP_SIG)
@@ -172,39 +172,49 @@ def _robot_jump(x, k, u, p, w):
     n, c0, g0, d0, b0 = _layout(p)
     i = k % n
     blk = p[d0 + DRIVE_LEN * i:d0 + DRIVE_LEN * (i + 1)]
-    qr, tr, s = _memory(x, p, n, i)
-    if k < n:
-        q = (x[n + i] - blk[D_RATIO] * x[i]) / blk[D_N]
-        x[4 * n + i], x[5 * n + i], x[6 * n + i] = reversal_jump(blk, q, qr, tr, s)
-    else:
-        _, applied, _, _, _ = drive_torques(blk, x[i], x[n + i], x[2 * n + i], x[3 * n + i],
-                                            u[i], qr, tr, s)
-        x[3 * n + i] = stick_jump(blk, applied, x[3 * n + i])
+    now = (x[i], x[n + i], x[2 * n + i], x[3 * n + i])
+    x[3 * n + i], mem = drive_jump(blk, k // n, now, u[i], _memory(x, p, n, i))
+    for m in range(DRIVE_MEMORY):
+        x[(4 + m) * n + i] = mem[m]
 
 
 _ROBOT_KERNELS = make_kernels(_robot_rhs, _robot_guard, _robot_jump)
 
 
+@kernel()
+def _robot_outputs(X, P, Y):
+    """Outputs ``Y`` (B, 5n): the 4n positions and rates, then the joint torques at the link
+    side, of the states ``X`` (B, nx)."""
+    for b in range(X.shape[0]):
+        p = P[b] if P.shape[0] > 1 else P[0]
+        x = X[b]
+        n, c0, g0, d0, b0 = _layout(p)
+        for m in range(4 * n):
+            Y[b, m] = x[m]
+        for i in range(n):
+            blk = p[d0 + DRIVE_LEN * i:d0 + DRIVE_LEN * (i + 1)]
+            Y[b, 4 * n + i] = drive_torques(blk, x[i], x[n + i], x[2 * n + i], x[3 * n + i],
+                                            0.0, _memory(x, p, n, i))[0]
+
+
 @nb.njit(cache=True)
-def _robot_signals(X, P, Y, E):
-    """Joint torques ``Y`` (B, n) and stored energy ``E`` (B,) of the states ``X``."""
+def _robot_energy(X, P, E):
+    """Stored energy ``E`` (B,) of the states ``X`` (module docstring of the class)."""
+    n = int(P[0, 0])
+    w = np.empty((n, WORK_COLUMNS))
+    M = np.empty((n, n))
+    h = np.empty(n)
     for b in range(X.shape[0]):
         p = P[b] if P.shape[0] > 1 else P[0]
         x = X[b]
         n, c0, g0, d0, b0 = _layout(p)
         chain = p[c0:g0].reshape((n, CHAIN_COLUMNS))
-        w = np.empty((n, WORK_COLUMNS))
-        M = np.empty((n, n))
-        h = np.empty(n)
         chain_dynamics(chain, p[g0:d0], x[0:n], x[2 * n:3 * n], M, h, w)
         dq = x[2 * n:3 * n]
         e = 0.5 * dq @ (M @ dq) + chain_potential_energy(chain, p[g0:d0], x[0:n])
         for i in range(n):
             blk = p[d0 + DRIVE_LEN * i:d0 + DRIVE_LEN * (i + 1)]
-            qr, tr, s = _memory(x, p, n, i)
-            t_link, _, _, q, _ = drive_torques(blk, x[i], x[n + i], x[2 * n + i], x[3 * n + i],
-                                               0.0, qr, tr, s)
-            Y[b, i] = t_link
+            q = (x[n + i] - blk[D_RATIO] * x[i]) / blk[D_N]
             e += 0.5 * blk[D_JM] * x[3 * n + i] ** 2
             e += stiffness_energy(q, blk[D_A1], blk[D_A2], blk[D_KSW], blk[D_ASW])
         E[b] = e
@@ -228,13 +238,14 @@ class FlexibleJointRobot(HybridPlant):
         the largest drive stiffness up to the rated torque, in the initial posture.
 
     States (per joint, in blocks): link angles ``q``, motor angles ``q_m``, their rates, then
-    (with harmonic drives) the hysteresis memory ``q_rev``, ``tau_rev``, ``dir``. Inputs
+    (with harmonic drives) the memory ``q_rev``, ``tau_rev``, ``dir``, ``friction``,
+    ``amplifier`` (:mod:`~flexrobust.models.harmonic_drive`). Inputs
     ``u``: amplifier commands [V] (harmonic drives) or motor torques [N m] (springs). Outputs:
     ``q``, ``q_m``, ``dq``, ``dq_m`` and the joint torques ``tau``.
     """
 
     def __init__(self, chain: SerialChain, drives, *, link_damping=None,
-                 max_step: float | None = None, event_tolerance: float = 1e-7,
+                 max_step: float | None = None, event_tolerance: float = 1e-10,
                  method: str = "dop853"):
         if not isinstance(chain, SerialChain):
             raise InputError(f"chain must be a SerialChain; got {type(chain).__name__}")
@@ -250,10 +261,9 @@ class FlexibleJointRobot(HybridPlant):
         self.has_memory = any(isinstance(d, HarmonicDriveParameters) for d in drives)
         self._set_names()
         p = np.concatenate([[n, float(self.has_memory)], chain.packed().ravel(), chain.gravity,
-                            np.concatenate([d.drive_block(event_tolerance) for d in drives]),
-                            damping])
+                            np.concatenate([d.drive_block() for d in drives]), damping])
         super().__init__(_ROBOT_KERNELS, p, n_continuous=4 * n,
-                         guard_kinds=[0] * n + [1] * n,
+                         guard_kinds=np.zeros(DRIVE_GUARDS * n, dtype=int),
                          work_shape=(2 * n + 3, max(WORK_COLUMNS, n)),
                          max_step=1e-3 if max_step is None else max_step,
                          event_tolerance=event_tolerance, method=method)
@@ -262,7 +272,7 @@ class FlexibleJointRobot(HybridPlant):
 
     # ----- construction -------------------------------------------------------------------
     @classmethod
-    def from_dh(cls, dh, masses, coms, inertias, joints=None, *, theta_offset=None,
+    def from_dh(cls, dh, masses, inertias, coms=None, joints=None, *, theta_offset=None,
                 gravity=None, names=None, **options) -> "FlexibleJointRobot":
         """Robot from a standard DH table (rows ``alpha, a, d``; see
         :meth:`SerialChain.from_dh` for the inertial arguments).
@@ -273,13 +283,13 @@ class FlexibleJointRobot(HybridPlant):
 
         Examples
         --------
-        >>> robot = FlexibleJointRobot.from_dh([[0.0], [0.5], [0.0]], [2.0], [[-0.25, 0, 0]],
+        >>> robot = FlexibleJointRobot.from_dh([[0.0], [0.5], [0.0]], [2.0],
         ...                                    [[0.01, 0.05, 0.05]],
         ...                                    joints=LinearSpringDrive(1e4, 3e-5))
         >>> robot.nx, robot.input_names
         (4, ('u_joint1',))
         """
-        chain = SerialChain.from_dh(dh, masses, coms, inertias, theta_offset=theta_offset,
+        chain = SerialChain.from_dh(dh, masses, inertias, coms, theta_offset=theta_offset,
                                     gravity=gravity, names=names)
         return cls(chain, _drives_for(joints, chain.n), **options)
 
@@ -309,8 +319,7 @@ class FlexibleJointRobot(HybridPlant):
         rates = [f"dq_{m}" for m in names], [f"dq_m_{m}" for m in names]
         states = blocks[0] + blocks[1] + rates[0] + rates[1]
         if self.has_memory:
-            states += ([f"q_rev_{m}" for m in names] + [f"tau_rev_{m}" for m in names]
-                       + [f"dir_{m}" for m in names])
+            states += [f"{field}_{m}" for field in MEMORY_NAMES for m in names]
         self.state_names = tuple(states)
         self.input_names = tuple(f"u_{m}" for m in names)
         self.output_names = tuple(blocks[0] + blocks[1] + rates[0] + rates[1]
@@ -339,10 +348,14 @@ class FlexibleJointRobot(HybridPlant):
         return self.chain.n
 
     def initial_state(self) -> np.ndarray:
-        """Links and motors at zero, at rest, virgin hysteresis memory."""
+        """Links and motors at zero, at rest, virgin hysteresis memory, motors stuck (with
+        friction), amplifiers free."""
         x = np.zeros(self.nx)
+        n = self.chain.n
         if self.has_memory:
-            x[6 * self.chain.n:] = 1.0
+            for i, d in enumerate(self.drives):
+                friction = isinstance(d, HarmonicDriveParameters) and d.tau_static > 0.0
+                x[4 * n + i::n] = initial_memory(friction)
         return x
 
     def pinocchio_model(self):
@@ -379,30 +392,31 @@ class FlexibleJointRobot(HybridPlant):
             x[n + i] = N * torsion + d.ratio * q[i]
         return x, u
 
-    def _signals(self, x):
-        X = np.ascontiguousarray(np.asarray(x, dtype=float).reshape(-1, self.nx))
+    def _batch_rows(self, x):
+        x = np.asarray(x, dtype=float)
+        X = np.ascontiguousarray(x.reshape(-1, self.nx))
         if self.n_samples > 1 and X.shape[0] != self.n_samples:
             raise InputError(f"this plant holds {self.n_samples} parameter samples; give states "
-                             f"with a leading batch axis of that length, got {np.shape(x)}")
-        Y = np.empty((X.shape[0], self.chain.n))
-        E = np.empty(X.shape[0])
-        _robot_signals(X, self._params, Y, E)
-        return Y, E
+                             f"with a leading batch axis of that length, got {x.shape}")
+        return x, X
 
     def joint_torques(self, x) -> np.ndarray:
         """Joint torques at the link side [N m], shape ``(..., n)``."""
-        x = np.asarray(x, dtype=float)
-        return self._signals(x)[0].reshape(x.shape[:-1] + (self.chain.n,))
+        return self.outputs(x, None)[..., 4 * self.chain.n:]
 
     def outputs(self, x, u) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        return np.concatenate([x[..., :4 * self.chain.n], self.joint_torques(x)], axis=-1)
+        x, X = self._batch_rows(x)
+        Y = np.empty((X.shape[0], self.ny))
+        _robot_outputs(X, self._params, Y)
+        return Y.reshape(x.shape[:-1] + (self.ny,))
 
     def energy(self, x) -> np.ndarray:
         """Kinetic energy of links and rotors, elastic energy of the drive curves (without
         hysteresis) and gravitational potential [J]."""
-        x = np.asarray(x, dtype=float)
-        return self._signals(x)[1].reshape(x.shape[:-1])
+        x, X = self._batch_rows(x)
+        E = np.empty(X.shape[0])
+        _robot_energy(X, self._params, E)
+        return E.reshape(x.shape[:-1])
 
     # ----- linearisation ------------------------------------------------------------------
     def linearize(self, x_op=None, u_op=None, *, stiction: bool = True) -> ct.StateSpace:
@@ -452,9 +466,8 @@ class FlexibleJointRobot(HybridPlant):
     def _drive_rows(self, x0, u0, i, stiction):
         n = self.chain.n
         blk = self._params[0][self._drive_offset(i):self._drive_offset(i) + DRIVE_LEN]
-        qr, tr, s = ((x0[4 * n + i], x0[5 * n + i], x0[6 * n + i]) if self.has_memory
-                     else (0.0, 0.0, 1.0))
-        args = (blk, x0[i], x0[n + i], x0[2 * n + i], x0[3 * n + i], u0[i], qr, tr, s)
+        mem = (tuple(x0[4 * n + i::n]) if self.has_memory else (0.0, 0.0, 1.0, 1.0, FREE))
+        args = (blk, x0[i], x0[n + i], x0[2 * n + i], x0[3 * n + i], u0[i], mem)
         return drive_jacobian(*args, stiction), drive_torques(*args)[0]
 
 
