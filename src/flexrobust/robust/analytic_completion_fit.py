@@ -58,7 +58,7 @@ from ..ident.sanathanan_koerner import sanathanan_koerner
 from ..lti.magfit import _assemble
 
 __all__ = ["MinimumPhaseFit", "PoleResidueFit", "fit_minimum_phase", "fit_imaginary_part",
-           "minimum_phase_response", "imaginary_completion"]
+           "minimum_phase_response", "imaginary_completion", "root_band"]
 
 ZETA_MIN = 0.02          # smallest damping ratio of a fitted root
 RANGE_MARGIN = 10.0      # roots stay within [w_min / margin, w_max * margin] in modulus
@@ -225,15 +225,24 @@ def _sk_roots(omega, data, weights, order: int, w0: float):
     return zeros, np.roots(fit.den[::-1])
 
 
-def _admissible(z, omega, w0: float) -> np.ndarray:
+def root_band(omega, band=None) -> tuple[float, float]:
+    """The moduli admissible for fitted roots: within ``RANGE_MARGIN`` of the data range,
+    intersected with ``band`` (if given)."""
+    lo, hi = omega[0] / RANGE_MARGIN, omega[-1] * RANGE_MARGIN
+    if band is not None:
+        lo, hi = max(lo, float(band[0])), min(hi, float(band[1]))
+    return lo, max(hi, lo)
+
+
+def _admissible(z, omega, w0: float, band=None) -> np.ndarray:
     """z-plane roots reflected into the unit disk, mapped to the s-plane and kept within
-    ``RANGE_MARGIN`` of the data range and at damping >= ``ZETA_MIN``."""
+    :func:`root_band` and at damping >= ``ZETA_MIN``."""
     z = np.asarray(z, complex)
     z = np.where(np.abs(z) > 1.0, 1.0 / np.conj(z), z)
     with np.errstate(divide="ignore", invalid="ignore"):
         s = w0 * (z - 1.0) / (z + 1.0)
     finite = np.isfinite(s)
-    lo, hi = omega[0] / RANGE_MARGIN, omega[-1] * RANGE_MARGIN
+    lo, hi = root_band(omega, band)
     mag = np.clip(np.where(finite, np.abs(s), hi), lo, hi)
     real = ~finite | (np.abs(np.where(finite, s, 0).imag) <= 1e-9 * np.where(finite, mag, 1.0))
     ang = np.abs(np.angle(np.where(finite, s, -1.0)))
@@ -255,7 +264,7 @@ def _check(omega, values, weights, what):
 
 
 def fit_minimum_phase(omega, magnitude, order: int, weights, *,
-                      completed=None) -> MinimumPhaseFit:
+                      completed=None, band=None) -> MinimumPhaseFit:
     """Stable, minimum-phase, biproper fit of order ``order`` to a positive magnitude.
 
     Parameters
@@ -270,6 +279,8 @@ def fit_minimum_phase(omega, magnitude, order: int, weights, *,
         Non-negative weights of the relative error.
     completed : ndarray, optional
         :func:`minimum_phase_response` of the data (reused across orders).
+    band : (float, float), optional
+        Range of the roots' moduli (rad/s; intersected with :func:`root_band` of the data).
     """
     w, d, wt = _check(omega, magnitude, weights, "magnitude")
     if np.any(d <= 0):
@@ -280,17 +291,19 @@ def fit_minimum_phase(omega, magnitude, order: int, weights, *,
                                float(np.exp(np.average(np.log(d), weights=wt + 1e-300))))
     w0 = _centre(w)
     zz, zp = _sk_roots(w, H, wt / np.abs(H), order, w0)
-    zeros, poles = _admissible(zz, w, w0), _admissible(zp, w, w0)
+    zeros, poles = _admissible(zz, w, w0, band), _admissible(zp, w, w0, band)
     raw = MinimumPhaseFit(zeros, poles, 1.0).response(w)
     gain = float(np.exp(np.average(np.log(d) - np.log(np.abs(raw)), weights=wt + 1e-300)))
     return MinimumPhaseFit(zeros, poles, gain)
 
 
-def fit_imaginary_part(omega, imag, order: int, weights, *, completed=None) -> PoleResidueFit:
+def fit_imaginary_part(omega, imag, order: int, weights, *, completed=None,
+                       band=None) -> PoleResidueFit:
     """Stable, strictly proper fit ``F`` of order ``order`` with ``Im F(jw) ~ imag(w)``
     (weighted least squares); ``order = 0`` gives ``F = 0``.
 
-    ``completed`` is :func:`imaginary_completion` of the data (reused across orders).
+    ``completed`` is :func:`imaginary_completion` of the data (reused across orders);
+    ``band`` the range of the poles' moduli as in :func:`fit_minimum_phase`.
     """
     w, y, wt = _check(omega, imag, weights, "imaginary part")
     if order == 0 or not np.any(y):
@@ -298,7 +311,7 @@ def fit_imaginary_part(omega, imag, order: int, weights, *, completed=None) -> P
     w0 = float(w[int(np.argmax(np.abs(y) * wt))])
     F = imaginary_completion(w, y, w0) if completed is None else completed
     _, zp = _sk_roots(w, F, wt, order, w0)
-    poles = _admissible(zp, w, w0)
+    poles = _admissible(zp, w, w0, band)
     poles = np.concatenate([np.sort(poles[poles.imag == 0].real).astype(complex),
                             np.sort_complex(poles[poles.imag > 0])])
     fit = PoleResidueFit(poles, np.zeros(0))

@@ -21,10 +21,12 @@ iterations") and of 000 (the torque loop ``K_mu``). Steps, as in the literature:
 Our additions, each a plain rule: without real blocks the D targets are over-relaxed
 (``overrelax``, see :func:`.dscale_fit.scaling_targets`; with real blocks it would break the
 pairing of D and G and only costs rejected steps), and after a rejected step the next one is
-a plain D-K step (no over-relaxation) from the best controller; the fit orders are searched upward from
-one below the previous iteration's. Iterations stop when the target is reached, after
-``max_iter`` iterations, when a plain step from the best controller is rejected (the next one
-would be the same), or when the best peak improved by less than ``mu_tol`` (relative) over the
+a plain D-K step (no over-relaxation) from the best controller - with real blocks a D-K step
+of the structure relaxed to complex (:func:`_fallback_step`), since the mixed scalings are far
+from unique and a second D,G-K step from the same data would be the same; the fit orders are
+searched upward from one below the previous iteration's. Iterations stop when the target is
+reached, after ``max_iter`` iterations, when a plain D-K step from the best controller is
+rejected (the next one would be the same), or when the best peak improved by less than ``mu_tol`` (relative) over the
 last ``patience`` iterations.
 Progress is logged (``logging.INFO``) after every iteration.
 """
@@ -43,14 +45,15 @@ import numpy as np
 
 from ..errors import AssumptionError, NumericalWarning, SynthesisError
 from ..lti.freqresp import freqresp
-from ..uncertain.blocks import BlockStructure
+from ..uncertain.blocks import Block, BlockStructure
 from .dscale_fit import ScaledPlant, ScalingFit, fit_scalings, scaling_targets
 from .hinfnorm import stability_margin
 from .hinfsyn import hinfsyn
 from .interconnections import lower_lft
 from .mussv import MuResult, mussv
 
-__all__ = ["MusynIteration", "IterationOptions", "IterationProblem", "iterate", "dk_step"]
+__all__ = ["MusynIteration", "IterationOptions", "IterationProblem", "iterate", "dk_step",
+           "dc_gain", "relaxed_structure"]
 
 log = logging.getLogger("flexrobust.robust.musyn")
 
@@ -88,6 +91,9 @@ class MusynIteration:
         The mu peak improved on the best so far (this controller became the best).
     overrelax : float
         Over-relaxation factor of the D targets used for this iteration.
+    step : str
+        ``"dk"`` (D scalings only; with real blocks: the fallback step, real blocks relaxed
+        to complex for the scalings) or ``"dgk"`` (D,G-K step); ``"hinf"`` for iteration 0.
     seconds : float
         Wall time of the iteration.
     """
@@ -102,6 +108,7 @@ class MusynIteration:
     stable: bool
     accepted: bool
     overrelax: float
+    step: str
     seconds: float
 
 
@@ -159,7 +166,18 @@ def _evaluate(problem: IterationProblem, K, gamma: float, fit, init) -> Candidat
         # iteration values only steer the search; the certificate is recomputed (musyn)
         warnings.simplefilter("ignore", NumericalWarning)
         mu = mussv(Nw, problem.structure, problem.omega, lower=False, init=init)
-    return Candidate(K, CL, Nw, mu, mu.peak_upper, gamma, True, fit)
+        dc = mussv(dc_gain(CL), problem.structure, lower=False).upper
+    return Candidate(K, CL, Nw, mu, max(mu.peak_upper, float(dc)), gamma, True, fit)
+
+
+def dc_gain(sys: ct.StateSpace) -> np.ndarray:
+    """``N(0) = D - C A^-1 B`` of a stable continuous-time system: mu is checked at w = 0
+    as well, since a K-step can place slow closed-loop poles (near shifted plant
+    integrators) whose peak lies below any finite grid."""
+    A, B, C, D = (np.asarray(x, float) for x in (sys.A, sys.B, sys.C, sys.D))
+    if A.shape[0] == 0:
+        return D.astype(complex)
+    return (D - C @ np.linalg.solve(A, B)).astype(complex)
 
 
 def dk_step(plant: ScaledPlant, best: Candidate, fit: ScalingFit, problem: IterationProblem,
@@ -173,19 +191,20 @@ def dk_step(plant: ScaledPlant, best: Candidate, fit: ScalingFit, problem: Itera
     return K, gamma
 
 
-def _record(index, cand: Candidate, fit, accepted, alpha, t0) -> MusynIteration:
+def _record(index, cand: Candidate, fit, accepted, alpha, step, t0) -> MusynIteration:
     return MusynIteration(
         index=index, mu_peak=float(cand.mu_peak), gamma=float(cand.gamma),
         orders=() if fit is None else fit.orders, g_orders=() if fit is None else fit.g_orders,
         fit_error=math.nan if fit is None else float(fit.error),
         controller_order=int(cand.K.nstates) if cand.K is not None else 0,
-        stable=bool(cand.stable), accepted=bool(accepted), overrelax=float(alpha),
+        stable=bool(cand.stable), accepted=bool(accepted), overrelax=float(alpha), step=step,
         seconds=time.perf_counter() - t0)
 
 
 def _log(rec: MusynIteration, best: float) -> None:
-    log.info("musyn iteration %d: mu peak %.5g (%s, best %.5g), gamma %.5g, D orders %s%s, "
-             "fit error %.3g, controller order %d, %.2f s", rec.index, rec.mu_peak,
+    log.info("musyn iteration %d (%s): mu peak %.5g (%s, best %.5g), gamma %.5g, D orders "
+             "%s%s, fit error %.3g, controller order %d, %.2f s", rec.index, rec.step,
+             rec.mu_peak,
              "accepted" if rec.accepted else "rejected", best, rec.gamma, list(rec.orders),
              f", G orders {list(rec.g_orders)}" if rec.g_orders else "", rec.fit_error,
              rec.controller_order, rec.seconds)
@@ -218,7 +237,8 @@ def _step(problem, options, kstep: KStep, best: Candidate, alpha: float):
     """One D-step + K-step from the best controller; returns (candidate, fit)."""
     targets = scaling_targets(best.Nw, problem.omega, problem.structure, best.mu,
                               best.mu_peak, previous=best.fit, overrelax=alpha)
-    start = max(max(best.fit.orders) - 1, 0) if best.fit is not None else 0
+    start = max(max(best.fit.orders) - 1, 0) if best.fit is not None and \
+        not problem.structure.has_real else 0
     wc = _check_grid(problem.omega)
     fit = fit_scalings(best.Nw, problem.structure, targets, max_order=options.max_order,
                        max_g_order=options.max_g_order, tol=options.fit_tol,
@@ -235,9 +255,35 @@ def _step(problem, options, kstep: KStep, best: Candidate, alpha: float):
     return _evaluate(problem, K, gamma, fit, fit.scalings(problem.structure, problem.omega)), fit
 
 
+def relaxed_structure(structure: BlockStructure) -> BlockStructure:
+    """The structure with every real block treated as complex (classical D-K)."""
+    return BlockStructure([Block("complex", b.rows, b.cols) if b.kind == "real" else b
+                           for b in structure])
+
+
+def _fallback_step(problem: IterationProblem, options: IterationOptions, best: Candidate):
+    """The D-K step (Doyle 1985) from the best controller of a mixed structure: its
+    scalings are those of the structure with the real blocks relaxed to complex (``G = 0``,
+    still valid for the real structure), the K-step :func:`dk_step`; the new controller is
+    judged on the true structure. Used once after a rejected D,G-K step: the complex
+    relaxation's optimal scalings are unique and smooth where the mixed ones are not, so
+    its fit often succeeds where the D,G fit did not."""
+    relaxed = problem._replace(structure=relaxed_structure(problem.structure))
+    start = _evaluate(relaxed, best.K, best.gamma, best.fit,
+                      None if best.fit is None else
+                      best.fit.scalings(relaxed.structure, problem.omega))
+    if not start.stable:
+        return start, None
+    cand, fit = _step(relaxed, options, dk_step, start, 0.0)
+    if cand.K is None or not cand.stable:
+        return cand, fit
+    return _evaluate(problem, cand.K, cand.gamma, fit,
+                     fit.scalings(problem.structure, problem.omega)), fit
+
+
 def _stop_reason(bests: list, options: IterationOptions, index: int,
                  last: MusynIteration) -> str | None:
-    if not last.accepted and last.overrelax == 0.0:
+    if not last.accepted and last.overrelax == 0.0 and last.step == "dk":
         return "a plain D-K step from the best controller did not improve it"
     if bests[-1] <= options.target:
         return f"target {options.target:g} reached"
@@ -254,19 +300,25 @@ def iterate(problem: IterationProblem, options: IterationOptions, kstep: KStep):
     """Run the iteration. Returns ``(best candidate, history, stop reason)``."""
     t0 = time.perf_counter()
     best = _initial(problem, options)
-    history = [_record(0, best, None, True, 0.0, t0)]
+    history = [_record(0, best, None, True, 0.0, "hinf", t0)]
     _log(history[-1], best.mu_peak)
     bests, alpha = [best.mu_peak], options.overrelax
+    mixed = problem.structure.has_real
     index = 0
     while (reason := _stop_reason(bests, options, index, history[-1])) is None:
         index += 1
         t0 = time.perf_counter()
-        used = alpha if best.fit is not None and not problem.structure.has_real else 0.0
-        cand, fit = _step(problem, options, kstep, best, used)
+        used = alpha if best.fit is not None and not mixed else 0.0
+        if mixed and not history[-1].accepted:
+            cand, fit = _fallback_step(problem, options, best)
+            step = "dk"
+        else:
+            cand, fit = _step(problem, options, kstep, best, used)
+            step = "dgk" if mixed else "dk"
         accepted = cand.stable and cand.mu_peak < best.mu_peak
         best = cand if accepted else best
         alpha = options.overrelax if accepted else 0.0
-        history.append(_record(index, cand, fit, accepted, used, t0))
+        history.append(_record(index, cand, fit, accepted, used, step, t0))
         bests.append(best.mu_peak)
         _log(history[-1], best.mu_peak)
     log.info("musyn: stopped (%s); best mu peak %.5g on the iteration grid", reason,

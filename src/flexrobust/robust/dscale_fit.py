@@ -57,7 +57,12 @@ iteration: the smallest common order (up to a cap) with
 each frequency is the larger of ``mu / peak`` and the inverse of the error that scaling
 tolerates there before the bound rises by ``tol`` (measured on a ladder of steps, since the
 bound is far from quadratic in the scalings: :func:`_fit_weights`); with real blocks a few
-Lawson-type rounds raise the weights where a fit still exceeds its target.
+Lawson-type rounds raise the weights where a fit still exceeds its target, and if no order
+fits, the best low-order fit is refined on the bound itself (:mod:`.dscale_refine`: the
+K-step needs a low peak of ``mu_fit``, not closeness to targets that are not unique). Fitted
+roots stay within a decade of the frequencies where mu is at least a quarter of the level
+(:func:`_root_band`): elsewhere the data are flat, and a root near the slowest plant modes or
+``s = 0`` breaks the H-infinity assumptions of the scaled plant.
 
 Data. Where the optimal scalings are not unique mussv's are often extreme, above all with real
 blocks (a G of 1e6 with a D of 1e-4 switches a block off); such data no low-order fit follows.
@@ -80,8 +85,9 @@ import numpy as np
 
 from ..errors import DataError
 from ..uncertain.blocks import BlockStructure
-from .analytic_completion_fit import (PoleResidueFit, fit_imaginary_part, fit_minimum_phase,
-                                      minimum_phase_response)
+from .analytic_completion_fit import (RANGE_MARGIN, PoleResidueFit, fit_imaginary_part,
+                                      fit_minimum_phase, minimum_phase_response, root_band)
+from .dscale_refine import refine
 from .mussv import MuResult, MuScalings
 from .reduction import _left_ncf
 
@@ -100,6 +106,8 @@ _T_MIN, _T_MAX = 1e-4, 3.0
 _G_MARGIN = 1.5           # shrunk G: this far inside its admissible band
 _CAP_FRACTION = 0.9       # regularised scalings certify at least this fraction of the level
 _TOWARD_STEPS = 10        # resolution of the move towards the previous scalings
+_REFINE_ORDER = 2         # refinement on the bound: from the best fit up to this order
+_NEGLIGIBLE_G = 1e-9      # a fitted G below this (relative to the level) is dropped
 _REWEIGHT_ROUNDS = 6      # least-squares rounds per order towards the minimax fit (real blocks)
 
 
@@ -444,9 +452,10 @@ def _fit_order(targets: ScalingTargets, structure, completed, n: int, n_g: int, 
     w = targets.omega
     last = len(structure) - 1
     wd, wg = weights
+    roots = _root_band(targets)
     dfits = tuple(None if k == last else _degenerate_safe(
         lambda order, k=k: fit_minimum_phase(w, targets.d[k], order, wd[k],
-                                             completed=completed[k]), n)
+                                             completed=completed[k], band=roots), n)
         for k in range(len(structure)))
     mags = [np.ones(w.size) if f is None else np.abs(f.response(w)) for f in dfits]
     ffits, ys = [], []
@@ -458,9 +467,32 @@ def _fit_order(targets: ScalingTargets, structure, completed, n: int, n_g: int, 
         yk = yk * (dk / dm) ** 2                     # the same G with the fitted |D|
         gw = gw / (1.0 + band ** 2)
         fit = _degenerate_safe(lambda order, yk=yk, gw=gw: fit_imaginary_part(
-            w, yk / 2.0, order, gw), n_g)
+            w, yk / 2.0, order, gw, band=roots), n_g)
+        if np.max(np.abs(fit.response(w).imag)) <= _NEGLIGIBLE_G * targets.level:
+            # G numerically zero: no factor (its mirror modes would be unobservable)
+            fit = PoleResidueFit(np.zeros(0, complex), np.zeros(0))
         ffits.append(fit)
-        ys.append(2.0 * fit.response(w).imag)
+    return _assess(tuple(dfits), tuple(ffits), targets, structure, Nw, check)
+
+
+def _root_band(targets: ScalingTargets) -> tuple[float, float]:
+    """Admissible moduli of the fitted roots: within ``RANGE_MARGIN`` of the frequencies where
+    mu is at least ``_RELEVANT`` of the level. Elsewhere the targets are flat (:func:`_clean`)
+    and a root there only fits noise - and a root near the slowest plant modes (shifted
+    integrators) or ``s = 0`` makes the scaled plant violate the H-infinity assumptions."""
+    w = targets.omega
+    rel = w[targets.mu >= _RELEVANT]
+    if rel.size == 0:
+        return root_band(w)
+    return root_band(w, (rel[0] / RANGE_MARGIN, rel[-1] * RANGE_MARGIN))
+
+
+def _assess(dfits, ffits, targets: ScalingTargets, structure, Nw, check) -> ScalingFit:
+    """The :class:`ScalingFit` of given rational scalings: certified level, error and peak
+    (on the grid and the ``check`` grid)."""
+    w = targets.omega
+    mags = [np.ones(w.size) if f is None else np.abs(f.response(w)) for f in dfits]
+    ys = [None if f is None else 2.0 * f.response(w).imag for f in ffits]
     rho = certified_level(Nw, structure, mags, ys) / targets.level
     error = float(max(np.max(rho - targets.rho), 0.0))
     peak = float(np.max(rho))
@@ -488,7 +520,7 @@ def fit_scalings(Nw: np.ndarray, structure: BlockStructure, targets: ScalingTarg
     weights = _fit_weights(Nw, structure, targets, tol)
     completed = [None if k == len(structure) - 1 else minimum_phase_response(w, targets.d[k])
                  for k in range(len(structure))]
-    best = None
+    best = low = None
     for n in range(min_order, max_order + 1):
         wd, wg = weights
         for _ in range(_REWEIGHT_ROUNDS if structure.has_real else 1):
@@ -496,6 +528,8 @@ def fit_scalings(Nw: np.ndarray, structure: BlockStructure, targets: ScalingTarg
                              Nw, tol, check)
             if best is None or fit.error < best.error:
                 best = fit
+            if n <= _REFINE_ORDER and (low is None or fit.peak < low.peak):
+                low = fit
             if fit.error <= tol:
                 return fit
             # Lawson-type reweighting towards the minimax criterion: more weight where the
@@ -503,10 +537,33 @@ def fit_scalings(Nw: np.ndarray, structure: BlockStructure, targets: ScalingTarg
             excess = 1.0 + np.maximum(fit.rho - targets.rho - tol, 0.0) / tol
             wd = [w_ * excess for w_ in wd]
             wg = [None if w_ is None else w_ * excess for w_ in wg]
+    if structure.has_real:
+        best = _refined(Nw, structure, targets, best if low is None else low, best, check)
     log.info("musyn: scalings fitted to %.3g (> fit_tol %g) at the order cap %d; the best fit "
              "found (order %d) is used - raise max_order for a closer fit", best.error, tol,
              max_order, max(best.orders))
     return best
+
+
+def _refined(Nw, structure, targets: ScalingTargets, start: ScalingFit, best: ScalingFit,
+             check) -> ScalingFit:
+    """Mixed structures whose targets do not fit (the optimal D,G scalings are not unique):
+    ``start`` (the best fit of order <= ``_REFINE_ORDER``: few parameters, a fast and
+    reliable search) refined on the bound (:mod:`.dscale_refine`) on the grid and the check
+    grid beyond it; the result if its peak is below ``best``'s, else ``best``."""
+    w = targets.omega
+    grids = [(w, Nw)]
+    if check is not None:
+        out = (check[0] < w[0]) | (check[0] > w[-1])
+        grids.append((check[0][out], check[1][out]))
+    dfits, ffits = refine(start.d, start.f, grids, targets.level, _root_band(targets),
+                          lambda N, mags, ys: certified_level(N, structure, mags, ys))
+    refined = _assess(tuple(dfits), tuple(ffits), targets, structure, Nw, check)
+    if refined.peak >= best.peak:
+        return best
+    log.info("musyn: scalings refined on the bound: peak %.4g -> %.4g (relative to the level; "
+             "targets %.4g)", best.peak, refined.peak, float(np.max(targets.rho)))
+    return refined
 
 
 # ---------------------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ Orchestration (each step in its own module):
 4. the certificate (here): the mu upper bound of the final closed loop recomputed from
    scratch on a dense grid (the closed loop's own :func:`~flexrobust.lti.grids.frequency_grid`,
    which resolves its lightly damped modes, merged with the iteration grid), its peaks refined
-   locally, and the value at infinite frequency (D feedthrough);
+   locally, and the values at zero and infinite frequency (D feedthrough);
 5. :mod:`.controller_reduction` -- reduction with the mu re-check (:meth:`MusynResult.reduce`).
 
 Discrete-time plants are solved in their Tustin continuous equivalent (which preserves
@@ -45,7 +45,7 @@ from ..uncertain.system import UncertainSystem
 from .controller_reduction import ReducedController, reduce_controller
 from .dgk_iteration import dgk_step
 from .dk_iteration import (IterationOptions, IterationProblem, MusynIteration, dk_step,
-                           iterate)
+                           dc_gain, iterate, relaxed_structure)
 from .frequency_sweep import Sweep, refine_peaks
 from .hinfsyn import _check_partition
 from .interconnections import lower_lft
@@ -73,7 +73,7 @@ class MusynResult:
         ``F_l(P, K)`` from ``[q; w]`` to ``[p; z]``.
     mu_peak : float
         The certificate: peak of the mu upper bound of ``CL`` on the dense grid, its local
-        refinement and infinite frequency (computed independently of the iteration).
+        refinement, zero and infinite frequency (computed independently of the iteration).
         ``mu_peak < 1``: robust performance (and stability) for the normalised uncertainty.
     mu : MuResult
         The certificate's bounds on the dense grid (upper and lower bound, scalings).
@@ -210,10 +210,7 @@ def _options(max_iter, max_order, max_g_order, fit_tol, mu_tol, patience, target
 
 def _iteration_structure(structure: BlockStructure, method: str) -> BlockStructure:
     """With ``method="dk"`` real blocks are treated as complex (classical D-K)."""
-    if method == "dgk":
-        return structure
-    return BlockStructure([Block("complex", b.rows, b.cols) if b.kind == "real" else b
-                           for b in structure])
+    return structure if method == "dgk" else relaxed_structure(structure)
 
 
 def _default_grid(P: ct.StateSpace) -> np.ndarray:
@@ -248,7 +245,7 @@ def _grid(P: ct.StateSpace, omega, dt: float) -> np.ndarray:
 def _certificate(CL: ct.StateSpace, structure: BlockStructure, omega: np.ndarray,
                  points: int) -> tuple[MuResult, float]:
     """mu of the final closed loop on a dense grid from scratch, peaks refined, plus the
-    value at infinite frequency; returns (MuResult on the merged grid, certified peak)."""
+    values at zero and infinite frequency; returns (MuResult on the merged grid, certified peak)."""
     dt = 0.0 if CL.dt in (None, 0) else float(CL.dt)
     base = frequency_grid(CL, n_points=points, wmin=float(omega[0]) / 10.0,
                           wmax=float(omega[-1]) * 10.0 if not dt else None)
@@ -263,9 +260,11 @@ def _certificate(CL: ct.StateSpace, structure: BlockStructure, omega: np.ndarray
     sweep = refine_peaks(evaluate, Sweep(grid, evaluate(grid)), ("upper",), n_peaks=3)
     mu = mussv(freqresp(CL, sweep.omega), structure, sweep.omega)
     peak = mu.peak_upper
-    if not dt and np.any(np.asarray(CL.D)):
-        peak = max(peak, float(mussv(np.asarray(CL.D, dtype=complex), structure,
-                                     lower=False).upper))
+    if not dt:
+        peak = max(peak, float(mussv(dc_gain(CL), structure, lower=False).upper))
+        if np.any(np.asarray(CL.D)):
+            peak = max(peak, float(mussv(np.asarray(CL.D, dtype=complex), structure,
+                                         lower=False).upper))
     return mu, float(peak)
 
 
