@@ -3,7 +3,10 @@ uncertain model to controllers with robustness certificates.
 
 Plant (the two-mass idealisation of a flexible joint, 000 ch. 2, and of a flexible link with
 payload, 003): motor inertia ``J_m`` driven by the torque ``u``, a shaft of stiffness ``k`` and
-damping ``c`` to the load inertia ``J_L``; the load angle is measured (noncollocated):
+damping ``c`` to the load inertia ``J_L``; the load angle is measured (noncollocated). Built as
+the physical interconnection (Newton's law for each inertia, the shaft torque
+``tau = (c s + k)(theta_m - theta_L)`` closing the loop), so each uncertain parameter enters
+once:
 
     theta_L / u = (c s + k) / (s^2 (J_m J_L s^2 + c (J_m + J_L) s + k (J_m + J_L)))
 
@@ -40,6 +43,7 @@ from .report.files import write_figures, write_json
 from .robust.hinfsyn import hinfsyn
 from .robust.interconnections import mixsyn_plant
 from .robust.musyn import musyn
+from .robust.mussv import mussv
 from .robust.robstab import robstab
 from .robust.wcgain import wcgain
 from .uncertain import append, feedback, ureal
@@ -50,7 +54,7 @@ log = logging.getLogger(__name__)
 
 J_M = 2.0e-4        # motor + gear inertia, kg m^2
 C_SHAFT = 2.0e-3    # shaft damping, N m s/rad
-DESIGN_SHIFT = 1e-3  # rad/s: the design models' integrators are shifted by this (see _plants)
+DESIGN_SHIFT = 1e-5  # rad/s: the design models' integrators are shifted by this (see _designs)
 
 
 @dataclass(frozen=True)
@@ -63,21 +67,23 @@ class DemoResult:
 
 def uncertain_servo(integrator_shift: float = 0.0):
     """The uncertain two-mass servo ``theta_L / u`` (module docstring); ``integrator_shift``
-    moves the double integrator to ``-integrator_shift`` (design models only)."""
+    moves the double integrators to ``-integrator_shift`` (design models only)."""
     s = ct.tf("s")
     J_L = ureal("J_L", 6.0e-4, percent=50)     # payload inertia, kg m^2
     k = ureal("k", 0.8, percent=30)            # shaft stiffness, N m/rad
-    den = J_M * J_L * s**2 + C_SHAFT * (J_M + J_L) * s + k * (J_M + J_L)
-    return (C_SHAFT * s + k) / ((s + integrator_shift) ** 2 * den)
+    integrators = 1 / (s + integrator_shift) ** 2
+    motor, load = integrators / J_M, (1 / J_L) * integrators   # theta = tau_net / (J s^2)
+    shaft_torque = feedback(C_SHAFT * s + k, motor + load)  # per unit of motor-side angle
+    return load * shaft_torque * motor
 
 
 def weights():
-    """Performance weights: ``|S| < 1/|W_S|`` (integral action, 2 rad/s bandwidth, peak < 2)
-    and ``|K S| < 1/|W_U|`` (controller roll-off above 5 rad/s, before the shaft resonance
-    at 50-100 rad/s)."""
+    """Performance weights: ``|S| < 1/|W_S|`` (integral action, 5 rad/s bandwidth, peak < 2)
+    and ``|K S| < 1/|W_U|`` (controller roll-off above 20 rad/s, below the shaft resonance
+    at 50-100 rad/s, where the payload and stiffness move it)."""
     s = ct.tf("s")
-    W_S = (s / 2 + 2.0) / (s + 2.0e-3)
-    W_U = 0.05 * (s / 5 + 1) ** 2 / (s / 2000 + 1) ** 2
+    W_S = (s / 2 + 5.0) / (s + 5.0e-3)
+    W_U = 0.02 * (s / 20 + 1) ** 2 / (s / 2000 + 1) ** 2
     return W_S, W_U
 
 
@@ -93,7 +99,9 @@ def _designs():
     """The H-infinity design (nominal plant) and the mu design (uncertain plant). The double
     integrator violates assumption (A4) of the standard problem (the reference does not excite
     it), so the design models have it shifted by DESIGN_SHIFT (the usual remedy); every
-    analysis uses the true plant."""
+    analysis uses the true plant. The shift must sit well below the lowest corner of the
+    weights (5e-3 rad/s): with 1e-3 the mu design stabilises the shifted model but leaves the
+    true loop with a pole at +3e-3 rad/s, which robstab reports as nominal instability."""
     G_design = uncertain_servo(DESIGN_SHIFT)
     W_S, W_U = weights()
     P, _, nmeas, ncon = mixsyn_plant(G_design.nominal, W_S, W_U)
@@ -155,11 +163,12 @@ def _figures(G, controllers, robstabs, samples, omega):
     figs["sensitivity"] = fig
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    for name, rs in robstabs.items():
-        keep = rs.omega > 0
-        ax.semilogx(rs.omega[keep], rs.mu_upper[keep], label=f"{name}: mu upper (pointwise)")
-        ax.axhline(1 / rs.lower, ls=":", color=ax.lines[-1].get_color(),
-                   label=f"{name}: certified peak")
+    for name, K in controllers.items():
+        lft = feedback(G * K, 1).to_lft()
+        M11 = freqresp(lft.M, omega)[:, :lft.nz, :lft.nw]
+        ax.semilogx(omega, mussv(M11, lft.blocks, omega).upper, label=f"{name}: mu upper")
+        ax.axhline(1 / robstabs[name].lower, ls=":", color=ax.lines[-1].get_color(),
+                   label=f"{name}: certified peak (all frequencies)")
     ax.set(xlabel="frequency (rad/s)", ylabel="mu (robust stability)",
            title="mu of the loops over the real parameters")
     ax.legend()
@@ -179,7 +188,9 @@ def run(*, samples: int = 40, seed: int = 1, figures: bool = True) -> DemoResult
         results[key], robstabs[name] = _analyse(G, K, sampled)
     results["hinf"]["nominal_gamma"] = hinf.gamma
     results["mu"]["mu_peak_robust_performance"] = mu.mu_peak
-    results["mu"]["iterations"] = len(mu.history)
+    results["mu"]["iterations"] = len(mu.history) - 1
+    results["mu"]["best_iteration"] = max(h.index for h in mu.history if h.accepted)
+    results["mu"]["stop_reason"] = mu.stop_reason
     numbers = {
         "plant_elements": {name: {"nominal": el.nominal, "range": list(el.range)}
                            for name, el in G.elements.items()},
@@ -218,6 +229,10 @@ def _print(numbers: dict) -> None:
     print(f"{'nominal gamma / robust-performance mu':<{width}}  "
           f"{numbers['hinf']['nominal_gamma']:<32.4f}  "
           f"{numbers['mu']['mu_peak_robust_performance']:.4f}")
+    mu = numbers["mu"]
+    print(f"mu-synthesis: {mu['iterations']} D,G-K iterations, best controller from iteration "
+          f"{mu['best_iteration']} (0 = the H-infinity start, D = I); stopped: "
+          f"{mu['stop_reason']}")
     print(f"run time {numbers['seconds']:.1f} s")
 
 

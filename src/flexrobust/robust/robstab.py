@@ -74,7 +74,10 @@ class RobustStabilityResult:
     nominally_stable : bool
         False if the nominal system is already unstable (then both bounds are 0).
     omega, mu_upper, mu_lower : ndarray
-        The frequency sweep (after refinement) and the mu bounds on it.
+        The frequency sweep (after refinement) and the mu bounds on it. With purely real
+        uncertainty the certificate is the frequency-interval bound, and these pointwise
+        upper bounds come from a short optimisation (valid, but possibly loose: call
+        :func:`flexrobust.mussv` on the loop for tight pointwise values).
     """
 
     lower: float
