@@ -30,54 +30,10 @@ import control as ct
 import numpy as np
 
 import flexrobust as fr
+from flexrobust.robust.mu_lmi import dg_lmi_bound
 from flexrobust.uncertain import as_block_structure
 
 J_M, C_SHAFT, SHIFT = 2.0e-4, 2.0e-3, 1e-3
-
-
-def lmi_feasible_margin(M, bs, beta):
-    """max s with ``M^H P M + j (G M - M^H G) - beta^2 P <= -s I``, ``P >= 0``, ``tr P = n``
-    (P, G with the block structure of the D,G bound); s > 0 iff the bound certifies beta."""
-    import cvxpy as cp
-    n = M.shape[0]
-    P = cp.Variable((n, n), hermitian=True)
-    G = cp.Variable((n, n), hermitian=True)
-    s = cp.Variable()
-    cons = [P >> 0, cp.real(cp.trace(P)) == n]
-    pmask = np.zeros((n, n), bool)
-    gmask = np.zeros((n, n), bool)
-    for b, sl in zip(bs, bs.m_row_slices()):
-        if b.kind == "full":
-            cons.append(P[sl, sl] == P[sl.start, sl.start] * np.eye(b.rows))
-            pmask[sl.start, sl.start] = True
-        pmask[sl, sl] = True
-        if b.kind == "real":
-            gmask[sl, sl] = True
-    cons += [P[i, j] == 0 for i, j in zip(*np.nonzero(~pmask))]
-    cons += [G[i, j] == 0 for i, j in zip(*np.nonzero(~gmask))]
-    lhs = M.conj().T @ P @ M + 1j * (G @ M - M.conj().T @ G) - beta ** 2 * P + s * np.eye(n)
-    cons.append(0.5 * (lhs + lhs.H) << 0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)        # cvxpy's "may be inaccurate"
-        cp.Problem(cp.Maximize(s), cons).solve(solver=cp.CLARABEL)
-    return -np.inf if s.value is None else float(s.value)
-
-
-def lmi_bound(M, bs, up, rtol=1e-5):
-    """The optimal D,G bound by bisection on beta, bracketed around ``up`` (the bracket is
-    widened until its ends are infeasible / feasible)."""
-    lo, hi = up * 0.99, up * 1.01
-    while lmi_feasible_margin(M, bs, lo) > 0:
-        lo *= 0.9
-    while lmi_feasible_margin(M, bs, hi) <= 0:
-        hi *= 1.1
-    while hi > lo * (1.0 + rtol):
-        mid = np.sqrt(lo * hi)
-        if lmi_feasible_margin(M, bs, mid) > 0:
-            hi = mid
-        else:
-            lo = mid
-    return hi
 
 
 def have_cvxpy():
@@ -119,7 +75,7 @@ def tightness(name, M, bs, res, npts, rows):
         up = float(res.upper[k])
         if up <= 0:
             continue
-        ref = lmi_bound(M[k], bs, up)
+        ref = dg_lmi_bound(M[k], bs, up)
         rel.append(up / ref - 1)
     rel = np.array(rel)
     rows.append((name, f"upper/LMI - 1 ({rel.size} pts: max, min)",

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flexrobust as fr
+from flexrobust.robust.mu_lmi import dg_lmi_margin
 from flexrobust.uncertain import as_block_structure
 
 
@@ -234,33 +235,6 @@ def test_pure_real_on_complex_matrix_brute_force():
     assert res.lower <= res.upper
 
 
-def lmi_margin(M, bs, beta):
-    """max s s.t. M^H P M + j(G M - M^H G) - beta^2 P <= -s I, P >= 0, tr P = n (cvxpy +
-    Clarabel); s > 0 iff the D,G bound certifies mu < beta."""
-    cp = pytest.importorskip("cvxpy")
-    n = M.shape[0]
-    P = cp.Variable((n, n), hermitian=True)
-    G = cp.Variable((n, n), hermitian=True)
-    s = cp.Variable()
-    cons = [P >> 0, cp.real(cp.trace(P)) == n]
-    mask = np.zeros((n, n), bool)
-    gmask = np.zeros((n, n), bool)
-    for b, sl in zip(bs, bs.m_row_slices()):
-        if b.kind == "full":
-            cons += [P[sl, sl] == P[sl.start, sl.start] * np.eye(b.rows)]
-            mask[sl.start, sl.start] = True
-        mask[sl, sl] = True
-        if b.kind == "real":
-            gmask[sl, sl] = True
-    cons += [P[i, j] == 0 for i, j in zip(*np.nonzero(~mask))]
-    cons += [G[i, j] == 0 for i, j in zip(*np.nonzero(~gmask))]
-    lhs = M.conj().T @ P @ M + 1j * (G @ M - M.conj().T @ G) - beta ** 2 * P + s * np.eye(n)
-    cons += [0.5 * (lhs + lhs.H) << 0]
-    cp.Problem(cp.Maximize(s), cons).solve(solver=cp.CLARABEL)
-    assert s.value is not None
-    return s.value
-
-
 @pytest.mark.parametrize("blk", [[[2, 2], [1, 1], [1, 1]], [[2, 2], [-1, 0], [1, 1], [-2, 0]]])
 def test_upper_bound_is_the_optimal_lmi_bound(blk):
     """An SDP solver (cvxpy + Clarabel) finds the LMI feasible at upper (1 + 2e-3) and
@@ -268,8 +242,8 @@ def test_upper_bound_is_the_optimal_lmi_bound(blk):
     bs = as_block_structure(blk)
     M = crandn(np.random.default_rng(7), *bs.m_shape)
     res = fr.mussv(M, bs)
-    assert lmi_margin(M, bs, res.upper * (1 + 2e-3)) > 0
-    assert lmi_margin(M, bs, res.upper * (1 - 2e-3)) < 0
+    assert dg_lmi_margin(M, bs, res.upper * (1 + 2e-3)) > 0
+    assert dg_lmi_margin(M, bs, res.upper * (1 - 2e-3)) < 0
 
 
 def test_upper_bound_matches_slycot_ab13md():

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import flexrobust as fr
+from flexrobust.robust.mu_lmi import dg_lmi_margin
 from flexrobust.robust.mussv import MuScalings, mu_upper_bound
 from flexrobust.uncertain import as_block_structure
 
@@ -21,35 +22,6 @@ s = ct.tf("s")
 
 def crandn(rng, *shape):
     return rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
-
-
-def lmi_margin(M, bs, beta):
-    """max s with M^H P M + j(G M - M^H G) - beta^2 P <= -s I, P >= 0, tr P = n (the D,G
-    LMI of Fan, Tits & Doyle 1991, Thm. 4.1); s > 0 iff the bound certifies mu < beta."""
-    cp = pytest.importorskip("cvxpy")
-    n = M.shape[0]
-    P = cp.Variable((n, n), hermitian=True)
-    G = cp.Variable((n, n), hermitian=True)
-    t = cp.Variable()
-    cons = [P >> 0, cp.real(cp.trace(P)) == n]
-    pmask = np.zeros((n, n), bool)
-    gmask = np.zeros((n, n), bool)
-    for b, sl in zip(bs, bs.m_row_slices()):
-        if b.kind == "full":
-            cons.append(P[sl, sl] == P[sl.start, sl.start] * np.eye(b.rows))
-            pmask[sl.start, sl.start] = True
-        pmask[sl, sl] = True
-        if b.kind == "real":
-            gmask[sl, sl] = True
-    cons += [P[i, j] == 0 for i, j in zip(*np.nonzero(~pmask))]
-    cons += [G[i, j] == 0 for i, j in zip(*np.nonzero(~gmask))]
-    lhs = M.conj().T @ P @ M + 1j * (G @ M - M.conj().T @ G) - beta ** 2 * P + t * np.eye(n)
-    cons.append(0.5 * (lhs + lhs.H) << 0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        cp.Problem(cp.Maximize(t), cons).solve(solver=cp.CLARABEL)
-    assert t.value is not None
-    return t.value
 
 
 @pytest.mark.parametrize("blk", [[[-2, 0], [-2, 0], [-2, 0]],
@@ -65,8 +37,8 @@ def test_repeated_real_upper_is_the_optimal_lmi_bound(blk):
     assert np.all(res.scalings.residual(M, res.upper) < 1e-9)
     assert np.all(res.lower <= res.upper)
     for k in range(M.shape[0]):
-        assert lmi_margin(M[k], bs, res.upper[k] * (1 + 2e-3)) > 0
-        assert lmi_margin(M[k], bs, res.upper[k] * (1 - 2e-3)) < 0
+        assert dg_lmi_margin(M[k], bs, res.upper[k] * (1 + 2e-3)) > 0
+        assert dg_lmi_margin(M[k], bs, res.upper[k] * (1 - 2e-3)) < 0
 
 
 def real_mu_brute_force(M, reps, n_grid=4001):
