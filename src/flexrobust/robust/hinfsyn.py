@@ -580,12 +580,15 @@ def _finish(P: ct.StateSpace, dt: float, candidates: list[_Level], lower: float,
 
 def _valid_lower(lower: float, achieved: float) -> float:
     """A failed level above the achieved norm is no lower bound (SLICOT failed there for
-    numerical reasons, typically when the optimum is numerically zero): report none."""
+    numerical reasons: a numerically zero optimum, or ill-conditioned Riccati equations near
+    the optimum, e.g. with plant poles close to the imaginary axis): report none."""
     if lower < achieved:
         return lower
     warnings.warn(f"levels up to {lower:.3g} failed numerically although the controller achieves "
-                  f"{achieved:.3g} (a numerically zero optimum?); no lower bound on the optimum "
-                  "is reported (gamma_lower = 0)", NumericalWarning, stacklevel=4)
+                  f"{achieved:.3g}: SLICOT's tests are unreliable near this optimum (numerically "
+                  "zero, or plant poles close to the imaginary axis); the controller is verified, "
+                  "but no lower bound on the optimum is reported (gamma_lower = 0)",
+                  NumericalWarning, stacklevel=4)
     return 0.0
 
 
