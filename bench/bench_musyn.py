@@ -18,6 +18,10 @@ SDP :func:`flexrobust.lti.magfit.fit_magnitude` (``bound="approx"``) against thi
 least-squares fit on the analytic completion (:mod:`flexrobust.robust.analytic_completion_fit`),
 with the largest dB error of each.
 
+Our run is timed twice: with the default stopping rules (iterating while mu improves) and with
+``target=1.014``, dkpy's best published mu for the problem (the issue's bar: reach it, and
+10x faster than dkpy).
+
 Run:  OPENBLAS_NUM_THREADS=1 PYTHONPATH=src:/tmp/mu_dkpy python bench/bench_musyn.py [--no-dkpy]
 """
 
@@ -55,10 +59,13 @@ def dense_mu(P, K, blocks):
         return fr.mussv(CL, blocks, DENSE, lower=False).peak_upper
 
 
-def run_ours(gp):
+def run_ours(gp, target=0.0):
     t0 = time.perf_counter()
-    res = fr.musyn(gp.P, gp.nmeas, gp.ncon, gp.blocks, omega=OMEGA)
+    res = fr.musyn(gp.P, gp.nmeas, gp.ncon, gp.blocks, omega=OMEGA, target=target)
     return time.perf_counter() - t0, res
+
+
+DKPY_BEST = 1.014   # dkpy's best published mu for this problem (issue 3)
 
 
 def run_dkpy(kind):
@@ -111,8 +118,13 @@ def main():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NumericalWarning)
         t_ours, res = run_ours(gp)
+        t_target, res_target = run_ours(gp, target=DKPY_BEST)
     rows = [("flexrobust musyn (auto order)", t_ours, res.best_iteration.mu_peak, res.mu_peak,
-             dense_mu(gp.P, res.K, gp.blocks), res.K.nstates, len(res.history) - 1)]
+             dense_mu(gp.P, res.K, gp.blocks), res.K.nstates, len(res.history) - 1),
+            (f"flexrobust musyn (target {DKPY_BEST})", t_target,
+             res_target.best_iteration.mu_peak, res_target.mu_peak,
+             dense_mu(gp.P, res_target.K, gp.blocks), res_target.K.nstates,
+             len(res_target.history) - 1)]
     if not args.no_dkpy:
         try:
             for kind in ("fixed", "auto"):
@@ -123,12 +135,13 @@ def main():
             print("dkpy is not importable (PYTHONPATH=src:/tmp/mu_dkpy): no dkpy rows")
     print("\nDistillation column, robust performance (61 points, 1e-3..1e3 rad/s)")
     print(f"{'method':36s} {'time s':>7s} {'mu grid':>8s} {'mu cert.':>8s} {'mu dense':>8s} "
-          f"{'order K':>7s} {'iter':>4s} {'speed-up':>8s}")
+          f"{'order K':>7s} {'iter':>4s} {'/ full':>7s} {'/ target':>8s}")
     for name, t, mu, cert, dense, nk, nit in rows:
         print(f"{name:36s} {t:7.2f} {mu:8.4f} {cert:8.4f} {dense:8.4f} {nk:7d} {nit:4d} "
-              f"{t / t_ours:8.1f}")
+              f"{t / t_ours:7.1f} {t / t_target:8.1f}")
     print("(mu grid: on the 61-point iteration grid; mu cert.: flexrobust's certificate; "
-          "mu dense: fr.mussv on 2000 points for every controller)")
+          "mu dense: fr.mussv on 2000 points for every controller; / full, / target: time "
+          "over our default run and over our run stopped at dkpy's best published mu)")
     print("\nD-scale fit of one block (first D-step), orders 0..5")
     print(f"{'order':>5s} {'magfit SDP ms':>13s} {'max dB':>7s} {'LS completion ms':>16s} "
           f"{'max dB':>7s}")
