@@ -30,18 +30,17 @@ def test_nominal_design_is_not_robust_and_mu_design_is(result):
 def test_destabilising_values_of_the_nominal_design_put_a_pole_on_the_axis(result):
     values = result.numbers["hinf"]["destabilizing"]
     G = demo.uncertain_servo().substitute(**values)
-    hinf, _ = demo._designs()
-    poles = ct.poles(ct.feedback(G * hinf.K, 1))
+    poles = ct.poles(ct.feedback(G * result.controllers["hinf"], 1))
     assert np.min(np.abs(poles.real) / np.maximum(1.0, np.abs(poles))) < 1e-6
 
 
 def test_worst_case_parameters_reproduce_the_worst_gain(result):
     mu = result.numbers["mu"]
     G = demo.uncertain_servo().substitute(**mu["worst_case_parameters"])
-    _, design = demo._designs()
     W_S, _ = demo.weights()
     w = mu["worst_case_frequency"]
-    gain = abs(freqresp(W_S * ct.feedback(1, G * design.K), np.array([w]))[0, 0, 0])
+    gain = abs(freqresp(W_S * ct.feedback(1, G * result.controllers["mu"]),
+                        np.array([w]))[0, 0, 0])
     assert gain == pytest.approx(mu["worst_case_weighted_sensitivity"][0], rel=1e-6)
 
 

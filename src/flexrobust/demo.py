@@ -59,10 +59,12 @@ DESIGN_SHIFT = 1e-5  # rad/s: the design models' integrators are shifted by this
 
 @dataclass(frozen=True)
 class DemoResult:
-    """Numbers and figures of the demo (see the module docstring)."""
+    """Numbers, figures and the two controllers of the demo (see the module docstring);
+    ``controllers`` maps ``"hinf"`` and ``"mu"`` to the designs of the numbers' sections."""
 
     numbers: dict
     figures: dict
+    controllers: dict
 
 
 def uncertain_servo(integrator_shift: float = 0.0):
@@ -201,7 +203,7 @@ def run(*, samples: int = 40, seed: int = 1, figures: bool = True) -> DemoResult
     }
     omega = np.logspace(-1, 3, 600)
     figs = _figures(G, controllers, robstabs, sampled[:20], omega) if figures else {}
-    return DemoResult(numbers, figs)
+    return DemoResult(numbers, figs, {"hinf": hinf.K, "mu": mu.K})
 
 
 def _fmt(values: dict) -> str:

@@ -12,8 +12,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
+import sys
+from typing import Callable
 
-__all__ = ["parse_study_arguments"]
+from ..report.files import write_figures
+
+__all__ = ["parse_study_arguments", "run_study_command"]
+
+log = logging.getLogger(__name__)
 
 
 def _value(text: str):
@@ -51,3 +58,22 @@ def _typed(value, default):
                                                                                   list):
         return [value]
     return value
+
+
+def run_study_command(argv, *, prog: str, description: str, defaults: dict, run: Callable,
+                      summary: Callable, prefix: str, dpi: int) -> int:
+    """The whole command of a study whose ``run(**overrides)`` returns a result with
+    ``to_json()`` and ``figures``: ``--json`` prints the JSON object, otherwise
+    ``summary(result)`` (text) is printed; figures are made only with ``--out DIR`` and are
+    written there as ``<prefix><name>.png``. Returns the exit code."""
+    as_json, out, overrides = parse_study_arguments(
+        sys.argv[1:] if argv is None else argv, prog=prog, description=description,
+        defaults=defaults)
+    if out is None:
+        overrides["figures"] = False
+    result = run(**overrides)
+    print(json.dumps(result.to_json(), indent=1) if as_json else summary(result))
+    if out is not None and result.figures:
+        for path in write_figures(result.figures, out, prefix=prefix, dpi=dpi):
+            log.info("wrote %s", path)
+    return 0

@@ -40,7 +40,6 @@ Command line: ``python -m flexrobust.studies.direct_drive_mu [--json] [--out DIR
 from __future__ import annotations
 
 import json
-import logging
 import sys
 import time
 import warnings
@@ -52,9 +51,9 @@ from ..errors import InputError, LowCoherenceWarning
 from ..ident.coupling_check import coupling_check
 from ..lti.freqresp import frd_to_array, freqresp
 from ..models.direct_drive import DirectDriveArm
-from ..report.files import jsonable, write_figures
+from ..report.files import jsonable
 from ..sim.trajectories import quintic
-from ._cli import parse_study_arguments
+from ._cli import run_study_command
 from ._direct_drive_design import design_joint
 from ._direct_drive_figures import study_figures
 from ._direct_drive_ident import (coupling_experiment, identification_postures, identify_joint,
@@ -64,7 +63,6 @@ from ._direct_drive_verify import experiment_model, mimo_stability, verify_joint
 
 __all__ = ["DEFAULTS", "QUICK", "PUBLISHED", "StudyResult", "run", "main"]
 
-log = logging.getLogger(__name__)
 
 #: Overridable parameters of :func:`run` (SI units; Hz where the name says so). Per-joint
 #: entries are lists of three values (or one value for all joints).
@@ -427,25 +425,16 @@ def _table(result: StudyResult) -> str:
     return "\n".join(rows)
 
 
+def _summary(result: StudyResult) -> str:
+    extra = jsonable({k: result.numbers[k] for k in ("coupling", "mimo_stability", "run_times_s")})
+    return _table(result) + "\n" + json.dumps(extra, indent=1)
+
+
 def main(argv=None) -> int:
     """Command line entry point (module docstring)."""
-    as_json, out, overrides = parse_study_arguments(
-        sys.argv[1:] if argv is None else argv,
-        prog="python -m flexrobust.studies.direct_drive_mu",
-        description=__doc__.splitlines()[0], defaults=DEFAULTS)
-    if out is None:
-        overrides["figures"] = False
-    result = run(**overrides)
-    if as_json:
-        print(json.dumps(result.to_json(), indent=1))
-    else:
-        print(_table(result))
-        print(json.dumps(jsonable({k: result.numbers[k] for k in
-                                   ("coupling", "mimo_stability", "run_times_s")}), indent=1))
-    if out is not None and result.figures:
-        for path in write_figures(result.figures, out, prefix="direct_drive_mu_", dpi=110):
-            log.info("wrote %s", path)
-    return 0
+    return run_study_command(argv, prog="python -m flexrobust.studies.direct_drive_mu",
+                             description=__doc__.splitlines()[0], defaults=DEFAULTS, run=run,
+                             summary=_summary, prefix="direct_drive_mu_", dpi=110)
 
 
 if __name__ == "__main__":

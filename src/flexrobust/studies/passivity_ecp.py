@@ -43,9 +43,9 @@ from ..design.passivity import (AdaptiveTracking, PassivePD, PassiveTracking, mu
                                 pd_closed_loop, pd_sampled_closed_loop, pd_stability_boundary)
 from ..errors import InputError, NumericalWarning, SimulationError
 from ..models.torsional import TORSIONAL_CONFIGURATIONS, TorsionalApparatus
-from ..report.files import jsonable, write_figures
+from ..report.files import jsonable
 from ..sim import simulate, trajectories
-from ._cli import parse_study_arguments
+from ._cli import run_study_command
 
 __all__ = ["DEFAULTS", "ConfigurationResult", "StudyResult", "run", "main"]
 
@@ -537,23 +537,15 @@ def _table(result: StudyResult) -> str:
     return "\n".join(rows)
 
 
+def _summary(result: StudyResult) -> str:
+    return _table(result) + "\n" + json.dumps(jsonable({"ecp": result.ecp}), indent=1)
+
+
 def main(argv=None) -> int:
     """Command line entry point (module docstring)."""
-    as_json, out, overrides = parse_study_arguments(
-        sys.argv[1:] if argv is None else argv, prog="python -m flexrobust.studies.passivity_ecp",
-        description=__doc__.splitlines()[0], defaults=DEFAULTS)
-    if out is None:
-        overrides.setdefault("figures", False)
-    result = run(**overrides)
-    if as_json:
-        print(json.dumps(result.to_json(), indent=1))
-    else:
-        print(_table(result))
-        print(json.dumps(jsonable({"ecp": result.ecp}), indent=1))
-    if out is not None and result.figures:
-        for path in write_figures(result.figures, out, prefix="passivity_ecp_", dpi=120):
-            logger.info("wrote %s", path)
-    return 0
+    return run_study_command(argv, prog="python -m flexrobust.studies.passivity_ecp",
+                             description=__doc__.splitlines()[0], defaults=DEFAULTS, run=run,
+                             summary=_summary, prefix="passivity_ecp_", dpi=120)
 
 
 if __name__ == "__main__":
