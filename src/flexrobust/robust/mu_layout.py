@@ -21,7 +21,7 @@ import numpy as np
 
 from ..uncertain.blocks import BlockStructure
 
-__all__ = ["MuGroup", "MuLayout", "hermitian_basis"]
+__all__ = ["MuGroup", "MuLayout", "hermitian_basis", "hermitian_combination", "hermitian_traces"]
 
 
 def hermitian_basis(r: int) -> np.ndarray:
@@ -37,6 +37,29 @@ def hermitian_basis(r: int) -> np.ndarray:
             out[i, p, q] = out[i, q, p] = 1.0
             out[i + 1, p, q], out[i + 1, q, p] = 1j, -1j
             i += 2
+    return out
+
+
+def hermitian_traces(A: np.ndarray) -> np.ndarray:
+    """``tr(B_q A)`` for every element ``B_q`` of :func:`hermitian_basis` and Hermitian ``A``
+    (stacked ``(..., r, r)`` -> ``(..., r**2)``): the diagonal, then ``2 Re A_pq`` and
+    ``2 Im A_pq`` for ``p < q``."""
+    r = A.shape[-1]
+    p, q = np.triu_indices(r, 1)
+    upper = A[..., p, q]
+    pairs = np.stack([2.0 * upper.real, 2.0 * upper.imag], axis=-1).reshape(*A.shape[:-2], -1)
+    return np.concatenate([np.diagonal(A, axis1=-2, axis2=-1).real, pairs], axis=-1)
+
+
+def hermitian_combination(c: np.ndarray, r: int) -> np.ndarray:
+    """``sum_q c_q B_q`` over :func:`hermitian_basis` (``(..., r**2)`` -> ``(..., r, r)``)."""
+    out = np.zeros(c.shape[:-1] + (r, r), complex)
+    i = np.arange(r)
+    out[..., i, i] = c[..., :r]
+    p, q = np.triu_indices(r, 1)
+    z = c[..., r::2] + 1j * c[..., r + 1::2]
+    out[..., p, q] = z
+    out[..., q, p] = z.conj()
     return out
 
 
@@ -121,6 +144,11 @@ class MuLayout:
     def mixed(self) -> bool:
         """True when the structure has real blocks (the D,G bound applies)."""
         return self.n_g > 0
+
+    @property
+    def diagonal(self) -> bool:
+        """True when every scaling is diagonal (full blocks and scalar blocks of size one)."""
+        return all(g.kind == "full" or g.rows == 1 for g in self.groups)
 
     @property
     def real_groups(self) -> list[MuGroup]:

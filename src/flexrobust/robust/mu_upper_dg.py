@@ -23,18 +23,27 @@ current point the scalings are re-centred, ``D_l <- exp(L(theta)) D_l``,
 ``D_r <- exp(R(theta)) D_r`` with ``L, R`` Hermitian and block-structured, and ``Gt`` moves by
 ``sum theta_b Gamma_b``; the exact gradient and Hessian of ``phi_t`` in ``theta`` follow from one
 eigendecomposition of ``H`` (first- and second-order perturbation of ``H``, and the
-Daleckii-Krein formula for the spectral function). Trust-region Newton steps (More & Sorensen 1983; the
-mixed problem has negative curvature and flat directions) minimise ``phi_t``; ``t`` grows
-by ``KAPPA`` each time the Newton decrement is small. Each point stops when its certificate gap
-(below) is under ``tol``.
+Daleckii-Krein formula for the spectral function); every term carries the smoothing weight of
+an eigenvalue, so only the eigenvectors of non-negligible weight (the near-multiplicity of
+``lambda_max``, 1-4 at the late stages) are needed on one side. Trust-region Newton steps (More
+& Sorensen 1983; the mixed problem has negative curvature and flat directions) minimise
+``phi_t``; ``t`` grows by ``KAPPA`` each time the Newton decrement is small, and the minimiser is
+then first moved by a predictor step along the path of smoothed minimisers (its tangent in
+``1/t`` from the derivative of the gradient in ``t``; this halves the Newton steps on hard
+mixed problems). Each point stops when its certificate gap (below) is under ``tol``.
 
-Certificate of optimality. For any ``W >= 0`` (here ``W = sum_j w_j v_j v_j^H`` with the smoothing
-weights) the Lagrange dual of the LMI gives ``min beta^2 >= min_k lambda_min(W_k^-1 Z_k)`` with
-``Z_k``, ``W_k`` the block-k parts of ``X W X^H`` and ``W`` (traces for full blocks); with real
-blocks this requires the G-gradient to vanish, so it is an estimate there. A second estimate is
+Certificate of optimality. For any ``W >= 0`` the Lagrange dual of the LMI gives
+``min beta^2 >= min_k lambda_min(W_k^-1 Z_k)`` with ``Z_k``, ``W_k`` the block-k parts of
+``X W X^H`` and ``W`` (traces for full blocks), provided, with real blocks, that ``W`` satisfies
+the G-condition ``tr(W K_p) = 0`` for every G direction ``K_p``. ``W`` is built from the
+smoothing weights, ``W = sum_j w_j v_j v_j^H``; for mixed structures it is first corrected
+(least-norm, on the eigenvectors of non-negligible weight, keeping ``W >= 0``) so that the
+G-condition holds exactly, which makes the estimate a bound. Where that correction does not
+exist, two estimates remain: the dual one from the uncorrected ``W``, and
 ``phi_t - (Newton decrement) - log(m)/t'`` (exact for the convex complex problem; for mixed
 structures only at the global minimiser of the smoothed problem, so there it is accepted only
-when the dual estimate is itself below 1 %). The reported gap is ``upper / sqrt(estimate) - 1``.
+when the dual estimate is itself below 1 %); for mixed structures they count with a safety
+factor. The reported gap is ``upper / sqrt(estimate) - 1``.
 """
 
 from __future__ import annotations
@@ -43,10 +52,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mu_layout import MuLayout
+from .mu_layout import MuLayout, hermitian_combination, hermitian_traces
 from .mu_osborne import osborne_block_scaling
 
-__all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "dual_level", "finish", "g_pieces",
+__all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "diagonal_step", "dual_level", "finish", "g_pieces",
            "hamiltonian", "herm", "initial_frame", "moved", "rdot", "scalings_from_osborne",
            "step_matrices"]
 
@@ -60,6 +69,9 @@ RAD_MIN, RAD_MAX = 1e-10, 1e6
 D_CAP = 4.0           # largest change of one log-scaling per step
 TR_TRIALS = 10
 DUAL_CHECK = 1e-2     # mixed: dual estimate that must confirm the smoothing estimate
+MIXED_SAFETY = 4.0    # mixed: factor on the gap estimates that do not bound the optimum
+W_CERTIFY = 1e-10     # mixed: weights (relative) of the eigenvectors that correct the dual
+C_MARGIN = 0.1       # mixed: smallest eigenvalue of the relative correction I + C
 FLAT = 1e-9           # Hessian eigenvalues below FLAT * largest count as zero
 
 @dataclass
@@ -155,26 +167,32 @@ def rdot(A, B):
 # derivatives of phi_t in the re-centred parameters
 # ---------------------------------------------------------------------------------------------
 
-def d_pieces(g, Y, V):
+def d_pieces(g, Y, V, r=None):
     """U~ = Y_k^H E Y_k and V~ = V_k^H E V_k for every D parameter of a group (stacked
-    (nw, nb*p, m, m)): the parts of V^H (dA, dB) V for a unit change of the parameter (B on the
-    columns, A = X^H P X on the rows of its block); also E Y_k (None for full blocks)."""
+    (nw, nb*p, m, r)): the parts of V^H (dA, dB) V for a unit change of the parameter (B on the
+    columns, A = X^H P X on the rows of its block); also E Y_k (None for full blocks). Only the
+    last ``r`` columns (eigenvectors) are formed when ``r`` is given (all ``m`` otherwise)."""
     nw, _, m = Y.shape
+    right = slice(m - (m if r is None else r), m)
     Yg = Y[:, g.zrows, :]                     # (nw, nb, c, m)
     Vg = V[:, g.wcols, :]                     # (nw, nb, r, m)
+    Yr, Vr = Yg[..., right], Vg[..., right]
     if g.kind == "full":
-        return herm(Yg) @ Yg, herm(Vg) @ Vg, None
-    EY = g.basis_z[None, None] @ Yg[:, :, None]          # (nw, nb, p, c, m)
-    EV = g.basis_w[None, None] @ Vg[:, :, None]
-    U = (herm(Yg)[:, :, None] @ EY).reshape(nw, -1, m, m)
-    Vt = (herm(Vg)[:, :, None] @ EV).reshape(nw, -1, m, m)
+        return herm(Yg) @ Yr, herm(Vg) @ Vr, None
+    EY = g.basis_z[None, None] @ Yr[:, :, None]          # (nw, nb, p, c, r)
+    EV = g.basis_w[None, None] @ Vr[:, :, None]
+    U = (herm(Yg)[:, :, None] @ EY).reshape(nw, -1, m, EY.shape[-1])
+    Vt = (herm(Vg)[:, :, None] @ EV).reshape(nw, -1, m, EY.shape[-1])
     return U, Vt, EY
 
 
 def _same_block_term(g, U, EY, w):
-    """The same-block second-order term 4 Re <E Y_k, w E Y_k> of the exponential update."""
+    """The same-block second-order term 4 Re <E Y_k, w E Y_k> of the exponential update (``U``,
+    ``EY`` and the weights ``w`` on the same trailing columns)."""
     if g.kind == "full":
-        diagU = np.einsum("wbjj->wbj", U.reshape(U.shape[0], g.n_blocks, *U.shape[2:])).real
+        r = w.shape[1]
+        Ub = U.reshape(U.shape[0], g.n_blocks, *U.shape[2:])[:, :, -r:, :]
+        diagU = np.einsum("wbjj->wbj", Ub).real
         return 4.0 * np.einsum("wbj,wj->wb", diagU, w)[:, :, None, None]
     nw, p = EY.shape[0], g.n_params
     A = EY.reshape(nw, g.n_blocks, p, -1)
@@ -182,43 +200,86 @@ def _same_block_term(g, U, EY, w):
     return 4.0 * (A.conj() @ Aw.swapaxes(2, 3)).real
 
 
-def g_pieces(g, Y, V):
-    """K = j (T - T^H), T = V_k^H E Y_k, for every G parameter of a real group."""
+def g_pieces(g, Y, V, r=None):
+    """K = j (T - T^H), T = V_k^H E Y_k, for every G parameter of a real group (the last ``r``
+    columns only when ``r`` is given, as in :func:`d_pieces`)."""
     nw, _, m = Y.shape
+    right = slice(m - (m if r is None else r), m)
     Yg = Y[:, g.zrows, :]
     Vg = V[:, g.wcols, :]
-    T = (herm(Vg)[:, :, None] @ (g.basis_w[None, None] @ Yg[:, :, None])).reshape(nw, -1, m, m)
-    return 1j * (T - herm(T))
+    E = g.basis_w[None, None]
+    T = herm(Vg)[:, :, None] @ (E @ Yg[:, :, None, :, right])
+    Th = herm(Yg)[:, :, None] @ (E @ Vg[:, :, None, :, right])    # columns of T^H
+    return (1j * (T - Th)).reshape(nw, -1, m, T.shape[-1])
 
 
-def _dk_weights(lam, w, teff):
-    """Phi_jk = (w_j - w_k)/(lambda_j - lambda_k) (times t'), stably: t' max(w) h(-t'|d|)."""
-    x = -teff[:, None, None] * np.abs(lam[:, :, None] - lam[:, None, :])
+def _dk_weights(lam, w, teff, r):
+    """Phi_jk = (w_j - w_k)/(lambda_j - lambda_k) (times t') for all j and the last r k,
+    stably: t' max(w) h(-t'|d|)."""
+    x = -teff[:, None, None] * np.abs(lam[:, :, None] - lam[:, None, -r:])
     small = np.abs(x) < 1e-8
     h = np.where(small, 1.0 + 0.5 * x, np.expm1(x) / np.where(small, 1.0, x))
-    return teff[:, None, None] * np.maximum(w[:, :, None], w[:, None, :]) * h
+    return teff[:, None, None] * np.maximum(w[:, :, None], w[:, None, -r:]) * h
+
+
+W_NEGLIGIBLE = 1e-13   # smoothing weights below this (relative to the largest) are dropped
+_R_BUCKETS = (1, 2, 4, 8)
 
 
 def derivatives(layout: MuLayout, X, Gt, lam, V, teff):
-    """Gradient ``(nw, P)`` and Hessian ``(nw, P, P)`` of ``phi_t`` at ``theta = 0``, the
-    weights ``w`` and ``Y = X V`` (reused by the certificate)."""
+    """Gradient ``(nw, P)``, its derivative in ``t'`` ``(nw, P)`` and Hessian ``(nw, P, P)``
+    of ``phi_t`` at ``theta = 0``, the weights ``w`` and ``Y = X V`` (reused by the
+    certificate). ``d w_j / d t' = w_j (lambda_j - sum_k w_k lambda_k)`` gives the second.
+
+    Every term carries a smoothing weight ``w_j`` of the eigenvalue ``lambda_j`` (the Daleckii-
+    Krein weight of a pair is below the larger of the two), so only the eigenvectors whose
+    weight exceeds ``W_NEGLIGIBLE`` are needed on one side: ``r`` columns instead of ``m``
+    (at the late smoothing stages ``r`` is the multiplicity of ``lambda_max``, 1-4). Points are
+    grouped by ``r`` so that one slow point does not widen the whole batch."""
     nw, n, m = X.shape
     Y = X @ V
     w = _weights(lam, teff)
+    r_point = (w > W_NEGLIGIBLE * w[:, -1:]).sum(axis=1)
+    grad = np.empty((nw, layout.n_params))
+    gdot = np.empty((nw, layout.n_params))
+    hess = np.empty((nw, layout.n_params, layout.n_params))
+    edges = [r for r in _R_BUCKETS if r < m] + [m]
+    lo = 0
+    for r in edges:
+        idx = np.flatnonzero((r_point > lo) & (r_point <= r))
+        lo = r
+        if idx.size:
+            grad[idx], gdot[idx], hess[idx] = _derivatives_top(
+                layout, Y[idx], V[idx], lam[idx], w[idx], teff[idx], Gt is not None, r)
+    return grad, gdot, hess, w, Y
+
+
+def _derivatives_top(layout: MuLayout, Y, V, lam, w, teff, mixed, r):
+    """:func:`derivatives` from the last ``r`` eigenvectors (the weights of the others are
+    negligible). A Hermitian piece ``A`` enters ``sum_jk Phi_jk conj(A_jk) B_jk`` twice
+    through ``(j, k)`` and ``(k, j)`` when one index is outside the kept columns."""
+    nw, _, m = Y.shape
+    wr = w[:, -r:]
     Us, Vs, T1 = [], [], []
     for g in layout.groups:
-        U, Vt, EY = d_pieces(g, Y, V)
-        Us.append(U), Vs.append(Vt), T1.append((g, _same_block_term(g, U, EY, w)))
+        U, Vt, EY = d_pieces(g, Y, V, r)
+        Us.append(U), Vs.append(Vt), T1.append((g, _same_block_term(g, U, EY, wr)))
     U = np.concatenate(Us, axis=1)
     Vt = np.concatenate(Vs, axis=1)
-    lsum = lam[:, :, None] + lam[:, None, :]
+    lsum = lam[:, :, None] + lam[:, None, -r:]
     HD = 2.0 * U - lsum[:, None] * Vt                          # dH/dtheta_a, V basis
-    Ks = [g_pieces(g, Y, V) for g in layout.real_groups] if Gt is not None else []
+    Ks = [g_pieces(g, Y, V, r) for g in layout.real_groups] if mixed else []
     Hall = np.concatenate([HD] + Ks, axis=1) if Ks else HD
-    grad = np.einsum("wj,wpjj->wp", w, Hall).real
-    hess = rdot(Hall, _dk_weights(lam, w, teff)[:, None] * Hall)
+    diag = np.einsum("wpjj->wpj", Hall[:, :, -r:, :]).real
+    grad = np.einsum("wj,wpj->wp", wr, diag)
+    lr = lam[:, -r:]
+    lbar = (wr * lr).sum(axis=1, keepdims=True)
+    gdot = np.einsum("wj,wpj->wp", wr * (lr - lbar), diag)      # d grad / d t'
+    twice = np.ones((m, r))
+    twice[:m - r] = 2.0
+    hess = rdot(Hall, (_dk_weights(lam, w, teff, r) * twice)[:, None] * Hall)
     hess -= teff[:, None, None] * grad[:, :, None] * grad[:, None, :]
-    wj = w[:, None, None, :]
+    wj = wr[:, None, None, :]
     nd = layout.n_d
     R = rdot(Vt, (4.0 * wj) * U)
     hess[:, :nd, :nd] += rdot(Vt, (2.0 * wj * lsum[:, None]) * Vt) - R - R.swapaxes(1, 2)
@@ -231,7 +292,7 @@ def derivatives(layout: MuLayout, X, Gt, lam, V, teff):
         CG = -rdot(Vt, (2.0 * wj) * np.concatenate(Ks, axis=1))
         hess[:, :nd, nd:] += CG
         hess[:, nd:, :nd] += CG.swapaxes(1, 2)
-    return grad, hess, w, Y
+    return grad, gdot, hess
 
 
 class _Model:
@@ -239,7 +300,8 @@ class _Model:
     its eigenbasis, and the Newton decrement (pseudo-inverse on the null directions, which
     are flat: the common scale of D, and G directions that only move discarded eigenvalues)."""
 
-    def __init__(self, grad, hess, scale):
+    def __init__(self, grad, hess, scale, gdot):
+        self.gdot = gdot                                         # d grad / d t'
         self.finite = np.isfinite(hess).all(axis=(1, 2)) & np.isfinite(grad).all(axis=1)
         hess = np.where(self.finite[:, None, None], hess, 0.0)
         grad = np.where(self.finite[:, None], grad, 0.0)
@@ -254,7 +316,7 @@ class _Model:
         pos = np.maximum(np.abs(self.ev), self.floor[:, None])
         self.ndec = (self.gq ** 2 / pos).sum(axis=1)
 
-    _FIELDS = ("ev", "EV", "gq", "floor", "convex", "ndec", "finite")
+    _FIELDS = ("ev", "EV", "gq", "floor", "convex", "ndec", "finite", "gdot")
 
     def take(self, idx):
         out = object.__new__(_Model)
@@ -265,6 +327,13 @@ class _Model:
     def assign(self, idx, other: "_Model"):
         for k in self._FIELDS:
             getattr(self, k)[idx] = getattr(other, k)
+
+    def solve(self, vec):
+        """``H^+ vec`` (the pseudo-inverse of :attr:`ndec`: flat directions dropped)."""
+        vq = (self.EV.swapaxes(1, 2) @ vec[:, :, None])[:, :, 0]
+        vq = np.where(np.abs(self.ev) > self.floor[:, None], vq, 0.0)
+        vq /= np.maximum(np.abs(self.ev), self.floor[:, None])
+        return (self.EV @ vq[:, :, None])[:, :, 0]
 
     def step(self, radius):
         """Trust-region step: argmin g'd + d'Hd/2 over |d| <= radius (More & Sorensen 1983),
@@ -320,21 +389,67 @@ def dual_level(layout: MuLayout, Yw, Vw):
     return out
 
 
+def g_condition_factor(layout: MuLayout, Y, V, w):
+    """Factor ``S`` (nw, m, m) of dual weights ``W' = V S S^H V^H`` that satisfy the G-condition
+    exactly, from the smoothing weights ``W = V diag(w) V^H``: on the eigenvectors ``T`` of
+    non-negligible weight, ``W'_T = w_T^(1/2) (I + C) w_T^(1/2)`` with ``C`` Hermitian of least
+    norm solving the linear conditions ``tr(W' K_p) = 0`` for every G parameter (``K_p`` of
+    :func:`g_pieces`, so that ``tr(W K_p)`` is the G-gradient). Where no such ``W' >= 0``
+    is found, ``S = 0`` (no certificate): the conditions not solvable, or ``I + C`` with an
+    eigenvalue below C_MARGIN (a correction that nearly cancels the weights leaves a dual
+    made of round-off)."""
+    nw, _, m = Y.shape
+    r = int(max(1, (w > W_CERTIFY * w[:, -1:]).sum(axis=1).max()))
+    K = np.concatenate([g_pieces(g, Y, V) for g in layout.real_groups], axis=1)
+    grad_g = np.einsum("wj,wpjj->wp", w, K).real
+    sq = np.sqrt(w[:, -r:])
+    Kw = K[:, :, -r:, -r:] * (sq[:, None, :, None] * sq[:, None, None, :])
+    A = hermitian_traces(Kw)                     # tr(w^1/2 B_q w^1/2 K_p), C = sum c_q B_q
+    small = 1e-12 * np.abs(K).max(axis=(1, 2, 3))                 # round-off of tr(W K_p)
+    rhs = np.where(np.abs(grad_g) > small[:, None], -grad_g, 0.0)
+    c = _least_norm(A, rhs)
+    solved = np.abs(np.einsum("wpq,wq->wp", A, c) + grad_g).max(axis=1) <= small
+    ev, U = np.linalg.eigh(np.eye(r) + hermitian_combination(c, r))
+    ok = solved & (ev[:, 0] >= C_MARGIN)
+    S = np.zeros((nw, m, m), complex)
+    S[:, np.arange(m - r), np.arange(m - r)] = np.sqrt(w[:, :m - r])
+    S[:, m - r:, m - r:] = sq[:, :, None] * U * np.sqrt(np.maximum(ev, 0.0))[:, None, :]
+    S[~ok] = 0.0
+    return S
+
+
+def _least_norm(A, b):
+    """Least-norm solutions of ``A x = b`` for stacks ``A`` (nw, p, q), ``b`` (nw, p)."""
+    U, sv, Vh = np.linalg.svd(A, full_matrices=False)
+    keep = sv > 1e-12 * np.maximum(sv[:, :1], 1e-300)
+    coef = np.where(keep, (herm(U) @ b[:, :, None])[:, :, 0] / np.where(keep, sv, 1.0), 0.0)
+    return (herm(Vh) @ coef[:, :, None])[:, :, 0]
+
+
 def _gap(layout, best, lam, teff, Y, V, w, ndec):
-    """Estimated relative optimality gap of ``best`` (module docstring). Complex structures:
-    the smaller of the two estimates (both bound the optimum). Mixed structures: the smoothing
-    estimate is trusted only where the Lagrange-dual estimate is itself below DUAL_CHECK (a
-    spurious stationary point of the non-convex smoothed problem fails that test)."""
+    """Estimated relative optimality gap of ``best`` (module docstring): the smaller of the two
+    estimates, which both bound the optimum for complex structures. Mixed structures: the dual
+    estimate with weights corrected to satisfy the G-condition (:func:`g_condition_factor`)
+    bounds the optimum too. Where no such correction exists (a simple top eigenvalue whose
+    G-gradient is not yet zero), the uncorrected estimates are used: the smoothing estimate
+    only where the dual one is itself below DUAL_CHECK (a spurious stationary point of the
+    non-convex smoothed problem fails that test), and both times MIXED_SAFETY, as they are
+    estimates there (measured: up to 2x below the distance to AB13MD's bound)."""
     def rel(lb):
         g = np.where(lb > 0, best / np.sqrt(np.maximum(lb, 1e-300)) - 1.0, np.inf)
         return np.where(g >= -1e-9, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
 
+    if best.size == 0:
+        return np.zeros(0)
     sw = np.sqrt(w)[:, None, :]
     dual = rel(dual_level(layout, Y * sw, V * sw))
     smooth = rel(_phi(lam, teff) - ndec - np.log(lam.shape[1]) / teff)
     if not layout.mixed:
         return np.minimum(dual, smooth)
-    return np.where(dual <= DUAL_CHECK, np.minimum(dual, smooth), dual)
+    S = g_condition_factor(layout, Y, V, w)
+    exact = rel(dual_level(layout, Y @ S, V @ S))
+    estimate = np.where(dual <= DUAL_CHECK, np.minimum(dual, smooth), dual)
+    return np.minimum(exact, MIXED_SAFETY * estimate)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -421,22 +536,50 @@ def initial_frame(M, Dl, Dr, Gh) -> Frame:
     return Frame(Dl.copy(), Dr.copy(), None if Gh is None else Gh.copy(), X, Gt, lam, V)
 
 
+def diagonal_step(layout: MuLayout, theta, pair=exp_pair):
+    """:func:`step_matrices` for a layout whose scalings are all diagonal
+    (``layout.diagonal``): the diagonals of ``f(L)``, ``f(L)^-1``, ``f(R)``, ``f(R)^-1`` as
+    vectors (nw, n), (nw, m), and dGt (nw, m, n)."""
+    nw = theta.shape[0]
+    lv, rv = np.zeros((nw, layout.n)), np.zeros((nw, layout.m))
+    dG = np.zeros((nw, layout.m, layout.n), complex) if layout.mixed else None
+    for g in layout.groups:
+        c = theta[:, g.d_offset:g.d_offset + g.n_blocks]
+        lv[:, g.zrows] = c[:, :, None]
+        rv[:, g.wcols] = c[:, :, None]
+        if g.kind == "real":
+            dG[:, g.wcols[:, 0], g.zrows[:, 0]] = theta[:, g.g_offset:g.g_offset + g.n_blocks]
+    return (*pair(lv), *pair(rv), dG)
+
+
 def moved(layout: MuLayout, st: Frame, theta, pair=exp_pair) -> Frame:
     """New frame after the step theta (re-centred update ``D <- f(L) D``, ``Gt <- Gt + dG``,
     module docstring); ``pair`` as in :func:`step_matrices`."""
-    return apply_step(st, step_matrices(layout, theta, pair))
+    step = diagonal_step if layout.diagonal else step_matrices
+    return apply_step(st, step(layout, theta, pair))
+
+
+def _left(a, B):
+    """``a @ B`` for a matrix ``a``, or ``diag(a) @ B`` for a vector."""
+    return a[:, :, None] * B if a.ndim == 2 else a @ B
+
+
+def _right(B, a):
+    """``B @ a`` for a matrix ``a``, or ``B @ diag(a)`` for a vector."""
+    return B * a[:, None, :] if a.ndim == 2 else B @ a
 
 
 def apply_step(st: Frame, mats) -> Frame:
-    """The frame moved by the step matrices ``mats`` of :func:`step_matrices`."""
+    """The frame moved by the step matrices ``mats`` of :func:`step_matrices` or the diagonals
+    of :func:`diagonal_step`."""
     eL, eLi, eR, eRi, dG = mats
-    X = eL @ st.X @ eRi
-    Dl = eL @ st.Dl
-    Dr = eR @ st.Dr
+    X = _right(_left(eL, st.X), eRi)
+    Dl = _left(eL, st.Dl)
+    Dr = _left(eR, st.Dr)
     Gh = Gt = None
     if st.Gh is not None:
         Gh = st.Gh + herm(st.Dr) @ dG @ st.Dl
-        Gt = eRi @ (st.Gt + dG) @ eLi
+        Gt = _right(_left(eRi, st.Gt + dG), eLi)
     # the common scale of D is free: keep it near one (Ghat scales with its square)
     c = np.abs(Dl).max(axis=(1, 2))
     c = np.where(np.isfinite(c) & (c > 0), c, 1.0)
@@ -505,9 +648,24 @@ def _local_model(layout: MuLayout, cur: Frame, t):
     lambda_max); returns the model, the parameter units, t', and the certificate pieces."""
     teff = t / cur.lam[:, -1]
     sv = _param_scale(layout, cur.lam)
-    grad, hess, w, Y = derivatives(layout, cur.X, cur.Gt, cur.lam, cur.V, teff)
-    model = _Model(grad * sv, hess * sv[:, :, None] * sv[:, None, :], cur.lam[:, -1])
+    grad, gdot, hess, w, Y = derivatives(layout, cur.X, cur.Gt, cur.lam, cur.V, teff)
+    model = _Model(grad * sv, hess * sv[:, :, None] * sv[:, None, :], cur.lam[:, -1], gdot * sv)
     return model, sv, teff, w, Y
+
+
+def _predicted(layout: MuLayout, cur: Frame, model: _Model, sv, teff) -> Frame:
+    """Predictor at a change of the smoothing ``t' -> KAPPA t'``: the minimiser of ``phi_t``
+    moves, to first order in ``1 / t'`` (the smoothing error is ``O(1/t')``), by
+    ``-t' (1 - 1/KAPPA) H^+ d grad / d t'``; the predicted frame is kept where it lowers
+    ``phi`` at the new smoothing, the current one elsewhere."""
+    d = -(teff * (1.0 - 1.0 / KAPPA))[:, None] * model.solve(model.gdot) * sv
+    dcap = np.abs(d[:, :layout.n_d]).max(axis=1) if layout.n_d else np.zeros(d.shape[0])
+    d *= np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))[:, None]
+    new = moved(layout, cur, d)
+    fine = KAPPA * teff
+    keep = _phi(new.lam, fine) < _phi(cur.lam, fine)
+    cur.put(np.flatnonzero(keep), new.take(keep))
+    return cur
 
 
 def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 1e-4,
@@ -554,7 +712,13 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         up = up[~stop[up]]
         if up.size:
             t[ia[up]] *= KAPPA
-            fresh, _, teff[up], _, _ = _local_model(layout, cur.take(up), t[ia[up]])
+            sub = _predicted(layout, cur.take(up), model.take(up), sv[up], teff[up])
+            cur.put(up, sub)
+            st.put(ia[up], sub)
+            better = sub.lam[:, -1] < best_lam[ia[up]]
+            best_lam[ia[up[better]]] = sub.lam[better, -1]
+            best.put(ia[up[better]], sub.take(better))
+            fresh, _, teff[up], _, _ = _local_model(layout, sub, t[ia[up]])
             model.assign(up, fresh)
         active[ia] &= gap[ia] > tol
         keep = np.flatnonzero(active[ia])
