@@ -61,7 +61,7 @@ __all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "diag
 
 KAPPA = 8.0           # growth of the smoothing parameter per continuation stage
 T_MAX = 1e9           # largest smoothing parameter (relative resolution 1e-9)
-T_COLD = 10.0         # first smoothing parameter (relative to lambda_max) from Osborne
+T_COLD = 100.0        # first smoothing parameter (relative to lambda_max) from Osborne
 T_WARM = 300.0        # first smoothing parameter from a warm start
 NEWTON_CLOSE = 0.05   # Newton decrement * t' below which the smoothed problem counts as solved
 RAD_START = 1.0       # trust radius (log-scalings; G in units of sqrt(lambda_max))
@@ -69,7 +69,7 @@ RAD_MIN, RAD_MAX = 1e-10, 1e6
 D_CAP = 4.0           # largest change of one log-scaling per step
 TR_TRIALS = 10
 DUAL_CHECK = 1e-2     # mixed: dual estimate that must confirm the smoothing estimate
-MIXED_SAFETY = 4.0    # mixed: factor on the gap estimates that do not bound the optimum
+MIXED_SAFETY = 10.0   # mixed: factor on the gap estimates that do not bound the optimum
 W_CERTIFY = 1e-10     # mixed: weights (relative) of the eigenvectors that correct the dual
 C_MARGIN = 0.1       # mixed: smallest eigenvalue of the relative correction I + C
 FLAT = 1e-9           # Hessian eigenvalues below FLAT * largest count as zero
@@ -434,7 +434,7 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec):
     G-gradient is not yet zero), the uncorrected estimates are used: the smoothing estimate
     only where the dual one is itself below DUAL_CHECK (a spurious stationary point of the
     non-convex smoothed problem fails that test), and both times MIXED_SAFETY, as they are
-    estimates there (measured: up to 2x below the distance to AB13MD's bound)."""
+    estimates there (measured: up to 3x below the distance to AB13MD's bound)."""
     def rel(lb):
         g = np.where(lb > 0, best / np.sqrt(np.maximum(lb, 1e-300)) - 1.0, np.inf)
         return np.where(g >= -1e-9, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
