@@ -246,12 +246,17 @@ def drive_guards(blk, now, u, mem):
     hysteresis branch, (1) a sliding motor's velocity reaches zero or a stuck motor's load
     exceeds breakaway, (2) the supply-voltage limit becomes active or inactive. ``now`` is
     ``(q_l, q_m, dq_l, dq_m)``. Each mode's right-hand side continues smoothly past its guard
-    (all events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`)."""
-    _, applied, _, _, dq = drive_torques(blk, now[0], now[1], now[2], now[3], u, mem)
+    (all events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`). The torques (the
+    flex-spline curve) are evaluated only for a stuck motor, whose guard is its load."""
+    dq = (now[3] - blk[D_RATIO] * now[2]) / blk[D_N]
     g_rev = mem[2] * dq + REVERSAL_RATE_TOL if blk[D_BF] > 0.0 else 1.0
     g_fric = 1.0
     if has_friction(blk):
-        g_fric = blk[D_FS] - abs(applied) if mem[3] == STUCK else mem[3] * now[3]
+        if mem[3] == STUCK:
+            applied = drive_torques(blk, now[0], now[1], now[2], now[3], u, mem)[1]
+            g_fric = blk[D_FS] - abs(applied)
+        else:
+            g_fric = mem[3] * now[3]
     g_amp = 1.0
     if blk[D_KIND] == KIND_AMPLIFIER:
         room_hi, room_lo = _voltage_rooms(u, now[3], blk)

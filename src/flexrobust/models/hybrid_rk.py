@@ -227,10 +227,10 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, K, xb, g1, xl, fl, fh,
             hi = tau
             _copy(xe, xb)
             _copy(ge, g1)
-            rhs(xb, u, p, fh, w)
             k = _first_violated(ge, kind, -1)
             if _first_violated(ge, kind, 1) < 0:
                 break
+            rhs(xb, u, p, fh, w)
         else:
             lo = tau
             _copy(xe, xl)
