@@ -22,8 +22,8 @@ run with a :class:`~flexrobust.errors.SimulationError` that gives the time, the 
 the state; the exception carries them as attributes ``time``, ``state``, ``index``.
 
 Speed: the sample loop allocates nothing per sample beyond what the plant and the controller
-return; the records and the references are allocated or computed once, the noise in blocks of
-samples. Its overhead
+return; the records and the references are allocated or computed once (large records as
+memory maps, see ``_record_array``), the noise in blocks of samples. Its overhead
 is measured in ``bench/bench_sim_overhead.py``. Batched runs (``x0`` with leading batch axes)
 advance all members in the same calls, so the overhead is shared.
 """
@@ -31,6 +31,7 @@ advance all members in the same calls, so the overhead is shared.
 from __future__ import annotations
 
 import math
+import mmap
 from typing import NamedTuple
 
 import numpy as np
@@ -157,6 +158,28 @@ def _divergence(t, x_before, x_after, u, limit) -> SimulationError:
     return err
 
 
+#: records of at least this many bytes are anonymous memory maps (numpy's threshold for its
+#: huge-page advice, 4 MiB)
+_MAPPED_RECORD_BYTES = 1 << 22
+
+
+def _record_array(shape) -> np.ndarray:
+    """An uninitialised float array for the records of a run.
+
+    numpy advises the kernel to back allocations of 4 MiB and more by transparent huge pages
+    (``madvise(MADV_HUGEPAGE)``); under Linux's default huge-page defragmentation setting
+    (``madvise``) the first write to such memory may stall on memory compaction. The records are
+    written once, sample by sample, where huge pages bring nothing, so large ones are private
+    anonymous memory maps without that advice. Measured with the 256-member batch of
+    ``bench/bench_fjr_sim.py`` (five records, 130 kB per sample): 305 us per sample with numpy's
+    allocation against 55 us, a quarter of that run's wall time."""
+    nbytes = 8 * math.prod(shape)
+    if nbytes < _MAPPED_RECORD_BYTES or not hasattr(mmap, "MAP_PRIVATE"):
+        return np.empty(shape)
+    buffer = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    return np.frombuffer(buffer, dtype=float).reshape(shape)
+
+
 class _LoopConfig(NamedTuple):
     """Validated options of one run."""
 
@@ -189,9 +212,9 @@ def _run(plant, ctrl, t, dt, x, r, d, cfg):
     n, every, batch = t.size, cfg.record_every, x.shape[:-1]
     nx, ny, nu = plant.nx, plant.ny, plant.nu
     n_rec = (n - 1) // every + 1
-    X = np.empty((n_rec,) + batch + (nx,))
-    Y, YM = np.empty((n_rec,) + batch + (ny,)), np.empty((n_rec,) + batch + (ny,))
-    U, UA = np.empty((n_rec,) + batch + (nu,)), np.empty((n_rec,) + batch + (nu,))
+    X = _record_array((n_rec,) + batch + (nx,))
+    Y, YM = _record_array((n_rec,) + batch + (ny,)), _record_array((n_rec,) + batch + (ny,))
+    U, UA = _record_array((n_rec,) + batch + (nu,)), _record_array((n_rec,) + batch + (nu,))
     outputs, advance, step = plant.outputs, plant.advance, ctrl.step
     substeps, h, limit2 = cfg.substeps, dt / cfg.substeps, cfg.divergence_limit ** 2
     lower, upper = cfg.lower, cfg.upper
