@@ -21,7 +21,8 @@ cheaper, less accurate option). If a guard turns negative over the step, the eve
 bracketed by re-integrating from the start of the step to trial times (always from the same,
 clean start, so no step ever integrates across a switch it has detected): each trial time is
 the root of the guard along the cubic Hermite interpolant of the current bracket (one extra
-right-hand side per trial), with a bisection whenever a trial did not halve the bracket.
+right-hand side per trial that does not end the location), with a bisection whenever a trial
+did not halve the bracket.
 
 - events of ``kind = 0`` change the right-hand side only through their reset (a hysteresis
   reversal: until the memory is updated the old branch continues smoothly), so the
