@@ -174,7 +174,7 @@ def _record_array(shape) -> np.ndarray:
     ``bench/bench_fjr_sim.py`` (five records, 130 kB per sample): 305 us per sample with numpy's
     allocation against 55 us, a quarter of that run's wall time."""
     nbytes = 8 * math.prod(shape)
-    if nbytes < _MAPPED_RECORD_BYTES or not hasattr(mmap, "MAP_PRIVATE"):
+    if nbytes < _MAPPED_RECORD_BYTES or not hasattr(mmap, "MAP_ANONYMOUS"):
         return np.empty(shape)
     buffer = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
     return np.frombuffer(buffer, dtype=float).reshape(shape)
