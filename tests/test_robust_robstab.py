@@ -115,3 +115,19 @@ def test_nominally_unstable_and_bad_input():
         fr.robstab(k / (s**2 + 1))
     with pytest.raises(fr.InputError, match="no uncertain elements"):
         fr.robstab(fr.uncertain.as_uncertain(ct.tf([1], [1, 1])))
+
+
+def test_coarsened_intervals_cover_the_failing_ones():
+    """The final bisection runs on merged intervals: adjacent ones of one kind become one,
+    every original interval lies inside a returned one, and nothing else is covered."""
+    from flexrobust.robust.mu_frequency_interval import _coarsened, _split
+    pieces = [(0, 0.0, 1.0), (0, 3.0, 4.0), (1, 0.0, 1.0)]
+    for _ in range(5):
+        pieces = _split(pieces)
+    out = _coarsened(pieces, 8)
+    assert len(out) <= 8
+    for kind, a, b in pieces:
+        assert any(k == kind and lo <= a and b <= hi for k, lo, hi in out)
+    covered = sum(hi - lo for _, lo, hi in out)
+    assert covered == pytest.approx(3.0)                  # [0, 1], [3, 4] and the tail [0, 1]
+    assert _coarsened(pieces, 1000) == sorted(pieces)

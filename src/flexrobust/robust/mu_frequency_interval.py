@@ -113,17 +113,43 @@ def _split(intervals):
     return out
 
 
+def _coarsened(intervals, most: int):
+    """At most ``most`` intervals covering ``intervals``: adjacent ones of one kind are merged
+    pairwise until few enough remain (a level certified on a union holds on its parts)."""
+    order = sorted(range(len(intervals)), key=lambda i: intervals[i])
+    groups = [[i] for i in order]
+    while len(groups) > most:
+        merged, j = [], 0
+        while j < len(groups):
+            a, b = groups[j], groups[j + 1] if j + 1 < len(groups) else None
+            if b is not None and intervals[a[-1]][0] == intervals[b[0]][0] \
+                    and intervals[a[-1]][2] == intervals[b[0]][1]:
+                merged.append(a + b)
+                j += 2
+            else:
+                merged.append(a)
+                j += 1
+        if len(merged) == len(groups):
+            break                                # nothing adjacent is left to merge
+        groups = merged
+    return [(intervals[g[0]][0], intervals[g[0]][1], intervals[g[-1]][2]) for g in groups]
+
+
 def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray, *,
                            k_max: float, rtol: float = 2e-3, max_rounds: int = 10,
-                           steps: int = 16, max_intervals: int = 2000) -> float:
+                           steps: int = 16, max_intervals: int = 512,
+                           final_intervals: int = 64) -> float:
     """A stability margin certified on the whole frequency axis.
 
     ``A, B, C, D`` realise ``M11`` (stable ``A``); ``grid`` (rad/s, increasing, from 0) sets
     the initial intervals, plus the tail beyond its last point; ``k_max`` is the best known
     upper bound of the margin. Every interval is first tested at the target level
     ``(1 - rtol) k_max``; those that fail are split in two and tested again, ``max_rounds``
-    times at most. Intervals still failing then get their own level by bisection. Returns the
-    smallest certified level (a rigorous lower bound of the margin, at most the target).
+    times at most, and no longer once splitting stops helping (every half of every failing
+    interval failing again) or more than ``max_intervals`` would be tested. Intervals still
+    failing then get their own level by bisection, on at most ``final_intervals`` of them
+    (adjacent ones merged). Returns the smallest certified level (a rigorous lower bound of
+    the margin, at most the target); warns when it is far below the target.
     """
     A, B, C, D = (np.asarray(x, dtype=complex) for x in (A, B, C, D))
     n = A.shape[0]
@@ -139,11 +165,24 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
         failing = [pending[i] for i in bad]
         if not failing:
             return target
-        if 2 * len(failing) > max_intervals:
+        stalled = init is not None and len(failing) == len(pending)
+        if stalled or 2 * len(failing) > max_intervals:
             pending, init = failing, sc.select(bad)
             break
         pending, init = _split(failing), sc.select(np.repeat(bad, 2))
+    if len(pending) > final_intervals:
+        pending = _coarsened(pending, final_intervals)
+        init = None
     N = _matrices(A, B, C, D, pending, w_n)
     levels = _levels(N, blocks_aug, n, np.full(len(pending), 1e-6 * target),
                      np.full(len(pending), target), steps, init)
+    worst = int(np.argmin(levels))
+    if levels[worst] < 0.5 * target:
+        kind, a, b = pending[worst]
+        band = f"[{a:.3g}, {b:.3g}] rad/s" if kind == 0 else \
+            f"[{w_n / b:.3g}, {w_n / a if a > 0 else np.inf:.3g}] rad/s"
+        warnings.warn(f"robstab: the margin is certified only at {levels[worst]:.3g} on {band} "
+                      f"(the frequency sweep suggests {k_max:.3g}); if the model's realisation "
+                      f"is ill-conditioned there (cond(A) = {np.linalg.cond(A):.1e}), a better "
+                      "conditioned one may certify more", NumericalWarning, stacklevel=3)
     return float(levels.min())
