@@ -69,7 +69,7 @@ RAD_MIN, RAD_MAX = 1e-10, 1e6
 D_CAP = 4.0           # largest change of one log-scaling per step
 TR_TRIALS = 10
 DUAL_CHECK = 1e-2     # mixed: dual estimate that must confirm the smoothing estimate
-MIXED_SAFETY = 10.0   # mixed: factor on the gap estimates that do not bound the optimum
+MIXED_SAFETY = 30.0   # mixed: factor on the gap estimates that do not bound the optimum
 W_CERTIFY = 1e-10     # mixed: weights (relative) of the eigenvectors that correct the dual
 C_MARGIN = 0.1       # mixed: smallest eigenvalue of the relative correction I + C
 FLAT = 1e-9           # Hessian eigenvalues below FLAT * largest count as zero
@@ -434,10 +434,10 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec):
     G-gradient is not yet zero), the uncorrected estimates are used: the smoothing estimate
     only where the dual one is itself below DUAL_CHECK (a spurious stationary point of the
     non-convex smoothed problem fails that test), and both times MIXED_SAFETY, as they are
-    estimates there (measured: up to 3x below the distance to AB13MD's bound)."""
-    def rel(lb):
+    estimates there (measured: up to 17x below the distance to AB13MD's bound)."""
+    def rel(lb, slack=1e-9):
         g = np.where(lb > 0, best / np.sqrt(np.maximum(lb, 1e-300)) - 1.0, np.inf)
-        return np.where(g >= -1e-9, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
+        return np.where(g >= -slack, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
 
     if best.size == 0:
         return np.zeros(0)
@@ -447,7 +447,10 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec):
     if not layout.mixed:
         return np.minimum(dual, smooth)
     S = g_condition_factor(layout, Y, V, w)
-    exact = rel(dual_level(layout, Y @ S, V @ S))
+    # a bound computed from H carries round-off of the order eps ||H|| (G can make the bottom
+    # eigenvalue of H far larger in size than the top one)
+    slack = 1e-9 + 64.0 * np.finfo(float).eps * np.abs(lam).max(axis=1) / np.abs(lam[:, -1])
+    exact = rel(dual_level(layout, Y @ S, V @ S), slack)
     estimate = np.where(dual <= DUAL_CHECK, np.minimum(dual, smooth), dual)
     return np.minimum(exact, MIXED_SAFETY * estimate)
 
