@@ -131,3 +131,7 @@ def test_coarsened_intervals_cover_the_failing_ones():
     covered = sum(hi - lo for _, lo, hi in out)
     assert covered == pytest.approx(3.0)                  # [0, 1], [3, 4] and the tail [0, 1]
     assert _coarsened(pieces, 1000) == sorted(pieces)
+    apart = [(0, float(k), k + 0.5) for k in range(128)]            # nothing adjacent
+    hulls = _coarsened(apart, 64)
+    assert len(hulls) <= 64 and hulls[0][1] == 0.0 and hulls[-1][2] == 127.5
+    assert all(any(lo <= a and b <= hi for _, lo, hi in hulls) for _, a, b in apart)

@@ -20,29 +20,50 @@ __all__ = ["better_conditioned"]
 
 SEPARATION = 1e3    # eigenvalue magnitudes this far apart are decoupled
 GAIN = 1e3          # the new realisation is used if cond(A) improves by this factor
+MAX_COND_T = 1e8    # ... and the similarity's round-off (cond(T) eps) stays below 1e-8
 
 
 def better_conditioned(A, B, C):
     """``(A', B', C')`` = ``(T^-1 A T, T^-1 B, C T)`` with a better conditioned ``A'`` (module
     docstring), or the input unchanged when no similarity of this kind improves cond(A) by
-    ``GAIN``. Real matrices; the transfer function is unchanged up to ``cond(T)`` round-off."""
+    ``GAIN`` with ``cond(T) <= MAX_COND_T``. Real matrices of a continuous-time model (the
+    slow/fast split is by eigenvalue magnitude); the transfer function is unchanged up to
+    ``cond(T) eps`` round-off."""
     A, B, C = (np.asarray(x, dtype=float) for x in (A, B, C))
     n = A.shape[0]
-    if n < 2:
+    cond_a = np.linalg.cond(A) if n else 1.0
+    if n < 2 or not np.isfinite(cond_a):
         return A, B, C
-    mag = np.sort(np.abs(np.linalg.eigvals(A)))
-    ratios = mag[1:] / np.maximum(mag[:-1], 1e-300)
-    T = np.eye(n)
-    if ratios.max() > SEPARATION:
-        split = float(np.sqrt(mag[np.argmax(ratios)] * mag[np.argmax(ratios) + 1]))
-        S, Z, k = sl.schur(A, output="real", sort=lambda re, im: np.hypot(re, im) < split)
-        X = sl.solve_sylvester(S[:k, :k], -S[k:, k:], -S[:k, k:])  # S11 X - X S22 = -S12
-        decouple = np.eye(n)
-        decouple[:k, k:] = X
-        T = Z @ decouple
-    _, (scale, _) = sl.matrix_balance(np.linalg.solve(T, A @ T), permute=False, separate=True)
-    T = T * scale[None, :]
-    An = np.linalg.solve(T, A @ T)
-    if np.linalg.cond(An) * GAIN > np.linalg.cond(A):
+    try:
+        T = _decoupling(A)
+        _, (scale, _) = sl.matrix_balance(np.linalg.solve(T, A @ T), permute=False,
+                                          separate=True)
+        T = T * scale[None, :]
+        An = np.linalg.solve(T, A @ T)
+    except (np.linalg.LinAlgError, ValueError):
+        return A, B, C
+    if np.linalg.cond(An) * GAIN > cond_a or np.linalg.cond(T) > MAX_COND_T:
         return A, B, C
     return An, np.linalg.solve(T, B), C @ T
+
+
+def _decoupling(A):
+    """Orthogonal Schur vectors times the Sylvester decoupling of the slow and fast eigenvalues
+    (the largest gap of magnitudes, if wider than SEPARATION; identity otherwise)."""
+    n = A.shape[0]
+    mag = np.sort(np.abs(np.linalg.eigvals(A)))
+    mag = mag[mag > 0]
+    if mag.size < 2:
+        return np.eye(n)
+    ratios = mag[1:] / mag[:-1]
+    i = int(np.argmax(ratios))
+    if ratios[i] <= SEPARATION:
+        return np.eye(n)
+    split = float(np.sqrt(mag[i] * mag[i + 1]))
+    S, Z, k = sl.schur(A, output="real", sort=lambda re, im: np.hypot(re, im) < split)
+    if not 0 < k < n:
+        return np.eye(n)
+    X = sl.solve_sylvester(S[:k, :k], -S[k:, k:], -S[:k, k:])      # S11 X - X S22 = -S12
+    decouple = np.eye(n)
+    decouple[:k, k:] = X
+    return Z @ decouple

@@ -114,23 +114,27 @@ def _split(intervals):
 
 
 def _coarsened(intervals, most: int):
-    """At most ``most`` intervals covering ``intervals``: adjacent ones of one kind are merged
-    pairwise until few enough remain (a level certified on a union holds on its parts)."""
+    """At most ``most`` intervals covering ``intervals`` (and one per kind at least): neighbours
+    of one kind are merged pairwise into their hull, adjacent ones first, until few enough
+    remain (a level certified on a hull holds on its parts)."""
     order = sorted(range(len(intervals)), key=lambda i: intervals[i])
     groups = [[i] for i in order]
+    adjacent_only = True
     while len(groups) > most:
         merged, j = [], 0
         while j < len(groups):
             a, b = groups[j], groups[j + 1] if j + 1 < len(groups) else None
-            if b is not None and intervals[a[-1]][0] == intervals[b[0]][0] \
-                    and intervals[a[-1]][2] == intervals[b[0]][1]:
+            if b is not None and intervals[a[-1]][0] == intervals[b[0]][0] and (
+                    not adjacent_only or intervals[a[-1]][2] == intervals[b[0]][1]):
                 merged.append(a + b)
                 j += 2
             else:
                 merged.append(a)
                 j += 1
         if len(merged) == len(groups):
-            break                                # nothing adjacent is left to merge
+            if not adjacent_only:
+                break                            # one interval per kind is left
+            adjacent_only = False
         groups = merged
     return [(intervals[g[0]][0], intervals[g[0]][1], intervals[g[-1]][2]) for g in groups]
 
@@ -148,7 +152,7 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
     times at most, and no longer once splitting stops helping (every half of every failing
     interval failing again) or more than ``max_intervals`` would be tested. Intervals still
     failing then get their own level by bisection, on at most ``final_intervals`` of them
-    (adjacent ones merged). Returns the smallest certified level (a rigorous lower bound of
+    (neighbours merged). Returns the smallest certified level (a rigorous lower bound of
     the margin, at most the target); warns when it is far below the target.
     """
     A, B, C, D = (np.asarray(x, dtype=complex) for x in (A, B, C, D))
@@ -181,8 +185,8 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
         kind, a, b = pending[worst]
         band = f"[{a:.3g}, {b:.3g}] rad/s" if kind == 0 else \
             f"[{w_n / b:.3g}, {w_n / a if a > 0 else np.inf:.3g}] rad/s"
-        warnings.warn(f"robstab: the margin is certified only at {levels[worst]:.3g} on {band} "
+        warnings.warn(f"the stability margin is certified only at {levels[worst]:.3g} on {band} "
                       f"(the frequency sweep suggests {k_max:.3g}); if the model's realisation "
                       f"is ill-conditioned there (cond(A) = {np.linalg.cond(A):.1e}), a better "
-                      "conditioned one may certify more", NumericalWarning, stacklevel=3)
+                      "conditioned one may certify more", NumericalWarning, stacklevel=4)
     return float(levels.min())

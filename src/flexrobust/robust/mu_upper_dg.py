@@ -43,7 +43,8 @@ exist, two estimates remain: the dual one from the uncorrected ``W``, and
 ``phi_t - (Newton decrement) - log(m)/t'`` (exact for the convex complex problem; for mixed
 structures only at the global minimiser of the smoothed problem, so there it is accepted only
 when the dual estimate is itself below 1 %); for mixed structures they count with a safety
-factor. The reported gap is ``upper / sqrt(estimate) - 1``.
+factor, and the result says the gap is not verified (``DGBound.verified``). The reported gap
+is ``upper / sqrt(estimate) - 1``.
 """
 
 from __future__ import annotations
@@ -72,6 +73,8 @@ DUAL_CHECK = 1e-2     # mixed: dual estimate that must confirm the smoothing est
 MIXED_SAFETY = 10.0   # mixed: factor on the gap estimates that do not bound the optimum
 W_CERTIFY = 1e-10     # mixed: weights (relative) of the eigenvectors that correct the dual
 C_MARGIN = 0.1       # mixed: smallest eigenvalue of the relative correction I + C
+G_RESIDUAL = 1e-9     # mixed: G-condition residual allowed (times |G|, relative to lambda_max)
+MAX_SLACK = 1e-6      # mixed: largest round-off allowance of the corrected dual bound
 FLAT = 1e-9           # Hessian eigenvalues below FLAT * largest count as zero
 
 @dataclass
@@ -96,6 +99,9 @@ class DGBound:
         Eigenvector of ``H`` for ``lambda_max`` (start of the power iteration).
     iterations : int
         Newton iterations of the batch.
+    verified : ndarray of bool (nw,) or None
+        ``gap`` bounds the distance from the optimal scaling bound (not only estimates it);
+        None where the kernel does not tell (:mod:`.mu_upper_centers`).
     """
 
     upper: np.ndarray
@@ -107,6 +113,7 @@ class DGBound:
     X: np.ndarray
     v_top: np.ndarray
     iterations: int
+    verified: np.ndarray | None = None
 
 
 def herm(A):
@@ -240,9 +247,9 @@ def derivatives(layout: MuLayout, X, Gt, lam, V, teff):
     Y = X @ V
     w = _weights(lam, teff)
     r_point = (w > W_NEGLIGIBLE * w[:, -1:]).sum(axis=1)
-    grad = np.empty((nw, layout.n_params))
-    gdot = np.empty((nw, layout.n_params))
-    hess = np.empty((nw, layout.n_params, layout.n_params))
+    grad = np.full((nw, layout.n_params), np.nan)       # NaN where no weight is finite
+    gdot = np.full((nw, layout.n_params), np.nan)
+    hess = np.full((nw, layout.n_params, layout.n_params), np.nan)
     edges = [r for r in _R_BUCKETS if r < m] + [m]
     lo = 0
     for r in edges:
@@ -389,15 +396,19 @@ def dual_level(layout: MuLayout, Yw, Vw):
     return out
 
 
-def g_condition_factor(layout: MuLayout, Y, V, w):
-    """Factor ``S`` (nw, m, m) of dual weights ``W' = V S S^H V^H`` that satisfy the G-condition
-    exactly, from the smoothing weights ``W = V diag(w) V^H``: on the eigenvectors ``T`` of
+def g_condition_factor(layout: MuLayout, Y, V, w, g_scale, level):
+    """Factor ``S`` (nw, m, m) of dual weights ``W' = V S S^H V^H`` that satisfy the G-condition,
+    from the smoothing weights ``W = V diag(w) V^H``: on the eigenvectors ``T`` of
     non-negligible weight, ``W'_T = w_T^(1/2) (I + C) w_T^(1/2)`` with ``C`` Hermitian of least
     norm solving the linear conditions ``tr(W' K_p) = 0`` for every G parameter (``K_p`` of
-    :func:`g_pieces`, so that ``tr(W K_p)`` is the G-gradient). Where no such ``W' >= 0``
-    is found, ``S = 0`` (no certificate): the conditions not solvable, or ``I + C`` with an
-    eigenvalue below C_MARGIN (a correction that nearly cancels the weights leaves a dual
-    made of round-off)."""
+    :func:`g_pieces`, so that ``tr(W K_p)`` is the G-gradient; ``C = 0`` where the gradient is
+    already zero to round-off).
+
+    A residual ``r_p`` of the conditions moves the dual level by ``sum_p r_p (G*_p - G_p)``
+    for the optimal G: the weights are accepted only if ``sum_p |r_p| g_scale`` stays below
+    ``G_RESIDUAL level`` (``g_scale``: the size of the scaled G, ``level``: lambda_max) and
+    ``I + C`` keeps its eigenvalues above C_MARGIN (a correction that nearly cancels the
+    weights leaves a dual made of round-off). Elsewhere ``S = 0`` (no certificate)."""
     nw, _, m = Y.shape
     r = int(max(1, (w > W_CERTIFY * w[:, -1:]).sum(axis=1).max()))
     K = np.concatenate([g_pieces(g, Y, V) for g in layout.real_groups], axis=1)
@@ -405,12 +416,18 @@ def g_condition_factor(layout: MuLayout, Y, V, w):
     sq = np.sqrt(w[:, -r:])
     Kw = K[:, :, -r:, -r:] * (sq[:, None, :, None] * sq[:, None, None, :])
     A = hermitian_traces(Kw)                     # tr(w^1/2 B_q w^1/2 K_p), C = sum c_q B_q
-    small = 1e-12 * np.abs(K).max(axis=(1, 2, 3))                 # round-off of tr(W K_p)
-    rhs = np.where(np.abs(grad_g) > small[:, None], -grad_g, 0.0)
-    c = _least_norm(A, rhs)
-    solved = np.abs(np.einsum("wpq,wq->wp", A, c) + grad_g).max(axis=1) <= small
-    ev, U = np.linalg.eigh(np.eye(r) + hermitian_combination(c, r))
-    ok = solved & (ev[:, 0] >= C_MARGIN)
+    allowed = G_RESIDUAL * level / g_scale
+
+    def accepted(c):
+        residual = np.abs(np.einsum("wpq,wq->wp", A, c) + grad_g).sum(axis=1)
+        ev, U = np.linalg.eigh(np.eye(r) + hermitian_combination(c, r))
+        return (residual <= allowed) & (ev[:, 0] >= C_MARGIN), ev, U
+
+    ok, ev, U = accepted(_least_norm(A, -grad_g))
+    ok0, ev0, U0 = accepted(np.zeros((nw, r * r)))          # the conditions hold already
+    plain = ok0 & ~ok
+    ok |= ok0
+    ev[plain], U[plain] = ev0[plain], U0[plain]
     S = np.zeros((nw, m, m), complex)
     S[:, np.arange(m - r), np.arange(m - r)] = np.sqrt(w[:, :m - r])
     S[:, m - r:, m - r:] = sq[:, :, None] * U * np.sqrt(np.maximum(ev, 0.0))[:, None, :]
@@ -426,36 +443,40 @@ def _least_norm(A, b):
     return (herm(Vh) @ coef[:, :, None])[:, :, 0]
 
 
-def _gap(layout, best, lam, teff, Y, V, w, ndec):
-    """Estimated relative optimality gap of ``best`` (module docstring): the smaller of the two
-    estimates, which both bound the optimum for complex structures. Mixed structures: the dual
-    estimate with weights corrected to satisfy the G-condition (:func:`g_condition_factor`)
-    bounds the optimum too. Where no such correction exists (a simple top eigenvalue whose
-    G-gradient is not yet zero), the uncorrected estimates are used: the smoothing estimate
-    only where the dual one is itself below DUAL_CHECK (a spurious stationary point of the
-    non-convex smoothed problem fails that test), and both times MIXED_SAFETY, as they are
-    estimates there (measured on 900 random matrices: up to 3x below the distance to AB13MD's
-    bound, once 17x; the bound itself is always valid. A larger factor makes more points
-    iterate on, and the D,G-K scaling fits of ``tests/test_robust_musyn_dgk_servo.py`` then
-    lose: their data come from a flat, non-unique optimum)."""
+def _gap(layout, best, lam, teff, Y, V, w, ndec, Gt):
+    """Relative optimality gap of ``best`` (module docstring) and whether it is verified (a
+    bound of the distance to the optimal scaling bound, up to round-off).
+
+    Complex structures: the smaller of the two estimates, which both bound the optimum. Mixed
+    structures: the dual estimate with weights that satisfy the G-condition
+    (:func:`g_condition_factor`) is a bound. Where no such weights are found, the gap is an
+    unverified estimate: the uncorrected dual estimate, or the smoothing one where the dual one
+    is itself below DUAL_CHECK, times MIXED_SAFETY. It can be far too small at a non-global
+    stationary point: on 150-200 complex 3x3 matrices with three 1x1 real blocks, 1-4 points
+    stuck 0.5-47 % above AB13MD's bound reported converged gaps of 1e-10 to 3e-5. The bound
+    itself is always valid. A larger factor makes more points iterate on, and the D,G-K scaling fits of
+    ``tests/test_robust_musyn_dgk_servo.py`` then lose (their data come from a flat,
+    non-unique optimum)."""
     def rel(lb, slack=1e-9):
         g = np.where(lb > 0, best / np.sqrt(np.maximum(lb, 1e-300)) - 1.0, np.inf)
         return np.where(g >= -slack, np.maximum(g, 0.0), np.inf)   # above the bound: invalid
 
     if best.size == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros(0, bool)
     sw = np.sqrt(w)[:, None, :]
     dual = rel(dual_level(layout, Y * sw, V * sw))
     smooth = rel(_phi(lam, teff) - ndec - np.log(lam.shape[1]) / teff)
     if not layout.mixed:
-        return np.minimum(dual, smooth)
-    S = g_condition_factor(layout, Y, V, w)
+        return np.minimum(dual, smooth), np.ones(best.size, bool)
+    top = np.abs(lam[:, -1])
+    g_scale = np.abs(Gt).max(axis=(1, 2)) + np.sqrt(top)
+    S = g_condition_factor(layout, Y, V, w, g_scale, top)
     # a bound computed from H carries round-off of the order eps ||H|| (G can make the bottom
-    # eigenvalue of H far larger in size than the top one)
-    slack = 1e-9 + 64.0 * np.finfo(float).eps * np.abs(lam).max(axis=1) / np.abs(lam[:, -1])
-    exact = rel(dual_level(layout, Y @ S, V @ S), slack)
-    estimate = np.where(dual <= DUAL_CHECK, np.minimum(dual, smooth), dual)
-    return np.minimum(exact, MIXED_SAFETY * estimate)
+    # eigenvalue of H far larger in size than the top one); beyond MAX_SLACK: no certificate
+    slack = 1e-9 + 64.0 * np.finfo(float).eps * np.abs(lam).max(axis=1) / top
+    exact = np.where(slack <= MAX_SLACK, rel(dual_level(layout, Y @ S, V @ S), slack), np.inf)
+    estimate = MIXED_SAFETY * np.where(dual <= DUAL_CHECK, np.minimum(dual, smooth), dual)
+    return np.minimum(exact, estimate), np.isfinite(exact) & (exact <= estimate)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -699,6 +720,7 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
     t = np.full(nw, T_COLD if start is None else T_WARM)
     radius = np.full(nw, RAD_START)
     gap = np.where(best_lam > 1e-300 * (1.0 + np.abs(M).max(axis=(1, 2)) ** 2), np.inf, 0.0)
+    verified = gap == 0.0
     decided = np.zeros(nw, bool) if level is None else best_lam < level
     active = (gap > 0) & ~decided
     it = 0
@@ -709,8 +731,9 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         model, sv, teff, w, Y = _local_model(layout, cur, t[ia])
         close = np.flatnonzero(model.convex & (model.ndec * teff < NEWTON_CLOSE))
         ub = np.sqrt(np.maximum(best_lam[ia[close]], 0.0))
-        gap[ia[close]] = _gap(layout, ub, cur.lam[close], teff[close], Y[close], cur.V[close],
-                              w[close], model.ndec[close])
+        gap[ia[close]], verified[ia[close]] = _gap(
+            layout, ub, cur.lam[close], teff[close], Y[close], cur.V[close], w[close],
+            model.ndec[close], None if cur.Gt is None else cur.Gt[close])
         up = close[gap[ia[close]] > tol]         # smoothed problem solved, certificate not yet
         stop = ~model.finite                       # numerical breakdown: keep the best so far
         stop[up[t[ia[up]] >= T_MAX]] = True        # finer smoothing gains nothing: give up
@@ -738,19 +761,20 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         best.put(ia[better], new.take(better))
         vanished = best_lam[ia] <= 0.0           # mixed bound reached 0: mu = 0 is certified
         gap[ia[vanished]] = 0.0
+        verified[ia[vanished]] = True
         active[ia[failed | vanished]] = False
         if level is not None:
             below = best_lam[ia] < level[ia]
             decided[ia[below]] = True
             active[ia[below]] = False
-    return finish(M, best, gap, (gap <= tol) | decided, it)
+    return finish(M, best, gap, (gap <= tol) | decided, it, verified)
 
 
-def finish(M, best: Frame, gap, converged, it) -> DGBound:
+def finish(M, best: Frame, gap, converged, it, verified=None) -> DGBound:
     """Recompute the bound from the returned scalings (so that the certificate is exact)."""
     X = best.Dl @ M @ np.linalg.inv(best.Dr)
     Gt = None if best.Gh is None else herm(np.linalg.inv(best.Dr)) @ best.Gh @ np.linalg.inv(best.Dl)
     lam, V = np.linalg.eigh(hamiltonian(X, Gt))
     upper = np.sqrt(np.maximum(lam[:, -1], 0.0))
     return DGBound(upper=upper, gap=gap, converged=converged, Dl=best.Dl, Dr=best.Dr, Gh=best.Gh,
-                   X=X, v_top=V[:, :, -1], iterations=it)
+                   X=X, v_top=V[:, :, -1], iterations=it, verified=verified)

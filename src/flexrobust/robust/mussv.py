@@ -212,7 +212,11 @@ class MuResult:
         ``||delta|| = 1 / lower``; NaN where ``lower == 0``.
     upper_gap : float or ndarray (nw,)
         Estimated relative distance of ``upper`` from the optimal scaling bound (the
-        convergence measure of the upper-bound optimisation, not the gap to mu).
+        convergence measure of the upper-bound optimisation, not the gap to mu). A bound of
+        that distance for complex structures and, for mixed ones, where the kernel found dual
+        weights that satisfy the G-condition; elsewhere an estimate that can be far too small
+        at a non-global stationary point (:func:`.mu_upper_dg._gap`). ``upper`` is a valid
+        bound of mu in every case.
     converged : bool or ndarray of bool (nw,)
         ``upper_gap <= tol`` (or the bounds met).
     """
