@@ -258,6 +258,17 @@ def test_upper_bound_matches_slycot_ab13md():
         np.testing.assert_allclose(res.upper, ref, rtol=1e-4)
 
 
+def test_purely_real_structure_reaches_the_optimal_bound():
+    """Three 1x1 real blocks on complex matrices: the smoothed Newton kernel stalled at
+    non-global stationary points up to 13 % above AB13MD's bound here; mussv now uses the
+    analytic-centre kernel for purely real structures, within 1e-4 of AB13MD everywhere."""
+    slycot = pytest.importorskip("slycot")
+    M = crandn(np.random.default_rng(5), 150, 3, 3)
+    res = fr.mussv(M, [[-1, 0]] * 3, lower=False)
+    ref = np.array([slycot.ab13md(Mk, np.ones(3, int), np.ones(3, int))[0] for Mk in M])
+    assert np.all(res.upper <= ref * (1 + 1e-4) + 1e-12)
+
+
 # ---------------------------------------------------------------------------------------------
 # systems, grids, warm starts
 # ---------------------------------------------------------------------------------------------

@@ -148,6 +148,15 @@ class _Barrier:
 # the centring problem at the frame point
 # ---------------------------------------------------------------------------------------------
 
+def _solve_stack(A, B):
+    """``A^-1 B`` for stacks of matrices; least squares for the singular ones (a point whose
+    bound has reached zero makes its Newton system singular)."""
+    try:
+        return np.linalg.solve(A, B)
+    except np.linalg.LinAlgError:
+        return np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(A, B)])
+
+
 class _Local:
     """Derivatives of ``phi`` at the frame point (``y = 0``) for the points of a batch, the
     Newton step, the tangent of the path, and both along lines in closed form.
@@ -190,7 +199,7 @@ class _Local:
             top = np.abs(hess[:, ig, ig]).max(axis=1)
             hess[:, ig, ig] += RIDGE * top[:, None] + 1e-300
         rhs = np.stack([-grad, nvec, -self.dgdl, n_new], axis=2)
-        sol = np.linalg.solve(hess, np.where(self.finite[:, None, None], rhs, 0.0))
+        sol = _solve_stack(hess, np.where(self.finite[:, None, None], rhs, 0.0))
         self.step = _constrained(sol[:, :, 0], sol[:, :, 1], nvec)
         self.dec = np.sqrt(np.maximum(-(grad * self.step).sum(axis=1), 0.0))
         self.tangent = _constrained(sol[:, :, 2], sol[:, :, 3], n_new)

@@ -12,8 +12,8 @@ This module orchestrates four kernels, each in its own module:
   Doyle (1991) / Young, Newlin & Doyle (1995) for real blocks (the bound SLICOT AB13MD
   computes), minimised by a smoothed Newton method;
 - :mod:`.mu_upper_centers` — the same D,G bound where a repeated real scalar block is present
-  (its optimal D is often singular there), by path following on the analytic centres of the
-  LMI;
+  (its optimal D is often singular there) or every block is real (the smoothed Newton method
+  stalls there), by path following on the analytic centres of the LMI;
 - :mod:`.mu_lower_power` — the power algorithms of Packard & Doyle (complex) and Young & Doyle
   (mixed), returning a destabilising perturbation.
 
@@ -374,9 +374,14 @@ def _per_block(structure, layout, Dl, Dr, Gh):
 
 def _upper_kernel(layout: MuLayout):
     """The upper-bound kernel: path following on the analytic centres where a repeated real
-    scalar block is present (:mod:`.mu_upper_centers`), the smoothed Newton method otherwise."""
+    scalar block is present or every block is real (:mod:`.mu_upper_centers`), the smoothed
+    Newton method otherwise. Measured on purely real structures (150 complex 3x3 matrices,
+    three 1x1 real blocks): the analytic centres reach AB13MD's bound within 3.4e-5 everywhere
+    in 0.066 s, while the smoothed Newton method stalls at non-global stationary points up to
+    13 % above it and takes 0.22 s; with complex full blocks it is the faster one (bench)."""
     repeated_real = any(g.kind == "real" and g.rows > 1 for g in layout.groups)
-    return centers_upper_bound if repeated_real else dg_upper_bound
+    all_real = all(g.kind == "real" for g in layout.groups)
+    return centers_upper_bound if repeated_real or all_real else dg_upper_bound
 
 
 def _solve(layout, A, start, tol, max_iter, want_lower, target=None):
