@@ -453,8 +453,9 @@ def _gap(layout, best, lam, teff, Y, V, w, ndec, Gt):
     unverified estimate: the uncorrected dual estimate, or the smoothing one where the dual one
     is itself below DUAL_CHECK, times MIXED_SAFETY. It can be far too small at a non-global
     stationary point: on 150-200 complex 3x3 matrices with three 1x1 real blocks, 1-4 points
-    stuck 0.5-47 % above AB13MD's bound reported converged gaps of 1e-10 to 3e-5. The bound
-    itself is always valid. A larger factor makes more points iterate on, and the D,G-K scaling fits of
+    stuck 0.5-47 % above AB13MD's bound reported converged gaps of 1e-10 to 3e-5 (mussv hands
+    purely real structures to :mod:`.mu_upper_centers` for that reason). The bound itself is
+    always valid. A larger factor makes more points iterate on, and the D,G-K scaling fits of
     ``tests/test_robust_musyn_dgk_servo.py`` then lose (their data come from a flat,
     non-unique optimum)."""
     def rel(lb, slack=1e-9):
