@@ -36,10 +36,9 @@ def better_conditioned(A, B, C):
         return A, B, C
     try:
         T = _decoupling(A)
-        _, (scale, _) = sl.matrix_balance(np.linalg.solve(T, A @ T), permute=False,
-                                          separate=True)
+        An, (scale, _) = sl.matrix_balance(np.linalg.solve(T, A @ T), permute=False,
+                                           separate=True)   # An = T^-1 A T with T scaled
         T = T * scale[None, :]
-        An = np.linalg.solve(T, A @ T)
     except (np.linalg.LinAlgError, ValueError):
         return A, B, C
     if np.linalg.cond(An) * GAIN > cond_a or np.linalg.cond(T) > MAX_COND_T:

@@ -36,6 +36,7 @@ import warnings
 import numpy as np
 
 from ..errors import NumericalWarning
+from ..lti.conditioning import better_conditioned
 from ..uncertain.blocks import Block, BlockStructure
 from .mussv import mussv
 
@@ -145,9 +146,10 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
                            final_intervals: int = 64) -> float:
     """A stability margin certified on the whole frequency axis.
 
-    ``A, B, C, D`` realise ``M11`` (stable ``A``); ``grid`` (rad/s, increasing, from 0) sets
-    the initial intervals, plus the tail beyond its last point; ``k_max`` is the best known
-    upper bound of the margin. Every interval is first tested at the target level
+    ``A, B, C, D`` (real) realise ``M11`` (stable ``A``; first brought to a better conditioned
+    realisation, :func:`.lti.conditioning.better_conditioned`); ``grid`` (rad/s, increasing,
+    from 0) sets the initial intervals, plus the tail beyond its last point; ``k_max`` is the
+    best known upper bound of the margin. Every interval is first tested at the target level
     ``(1 - rtol) k_max``; those that fail are split in two and tested again, ``max_rounds``
     times at most, and no longer once splitting stops helping (every half of every failing
     interval failing again) or more than ``max_intervals`` would be tested. Intervals still
@@ -155,6 +157,8 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
     (neighbours merged). Returns the smallest certified level (a rigorous lower bound of
     the margin, at most the target); warns when it is far below the target.
     """
+    A_model = A
+    A, B, C = better_conditioned(A, B, C)       # the resolvents near s = 0 (lti.conditioning)
     A, B, C, D = (np.asarray(x, dtype=complex) for x in (A, B, C, D))
     n = A.shape[0]
     blocks_aug = BlockStructure([Block("real", n, n)] + list(blocks))
@@ -187,6 +191,6 @@ def interval_margin_bounds(A, B, C, D, blocks: BlockStructure, grid: np.ndarray,
             f"[{w_n / b:.3g}, {w_n / a if a > 0 else np.inf:.3g}] rad/s"
         warnings.warn(f"the stability margin is certified only at {levels[worst]:.3g} on {band} "
                       f"(the frequency sweep suggests {k_max:.3g}); if the model's realisation "
-                      f"is ill-conditioned there (cond(A) = {np.linalg.cond(A):.1e}), a better "
-                      "conditioned one may certify more", NumericalWarning, stacklevel=4)
+                      f"is ill-conditioned there (cond(A) = {np.linalg.cond(A_model):.1e}), a "
+                      "better conditioned one may certify more", NumericalWarning, stacklevel=4)
     return float(levels.min())

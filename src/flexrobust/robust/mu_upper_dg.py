@@ -56,9 +56,9 @@ import numpy as np
 from .mu_layout import MuLayout, hermitian_combination, hermitian_traces
 from .mu_osborne import osborne_block_scaling
 
-__all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "diagonal_step", "dual_level", "finish", "g_pieces",
-           "hamiltonian", "herm", "initial_frame", "moved", "rdot", "scalings_from_osborne",
-           "step_matrices"]
+__all__ = ["DGBound", "Frame", "apply_step", "d_pieces", "dg_upper_bound", "dual_level", "finish",
+           "g_pieces", "hamiltonian", "herm", "initial_frame", "moved", "rdot",
+           "scalings_from_osborne", "step_matrices"]
 
 KAPPA = 8.0           # growth of the smoothing parameter per continuation stage
 T_MAX = 1e9           # largest smoothing parameter (relative resolution 1e-9)
@@ -417,30 +417,18 @@ def g_condition_factor(layout: MuLayout, Y, V, w, g_scale, level):
     Kw = K[:, :, -r:, -r:] * (sq[:, None, :, None] * sq[:, None, None, :])
     A = hermitian_traces(Kw)                     # tr(w^1/2 B_q w^1/2 K_p), C = sum c_q B_q
     allowed = G_RESIDUAL * level / g_scale
-
-    def accepted(c):
-        residual = np.abs(np.einsum("wpq,wq->wp", A, c) + grad_g).sum(axis=1)
-        ev, U = np.linalg.eigh(np.eye(r) + hermitian_combination(c, r))
-        return (residual <= allowed) & (ev[:, 0] >= C_MARGIN), ev, U
-
-    ok, ev, U = accepted(_least_norm(A, -grad_g))
-    ok0, ev0, U0 = accepted(np.zeros((nw, r * r)))          # the conditions hold already
-    plain = ok0 & ~ok
-    ok |= ok0
-    ev[plain], U[plain] = ev0[plain], U0[plain]
+    c = (np.linalg.pinv(A, rcond=1e-12) @ -grad_g[:, :, None])[:, :, 0]     # least norm
+    ev, U = np.linalg.eigh(np.eye(r) + hermitian_combination(c, r))
+    residual = np.abs(np.einsum("wpq,wq->wp", A, c) + grad_g).sum(axis=1)
+    corrected = (residual <= allowed) & (ev[:, 0] >= C_MARGIN)
+    plain = ~corrected & (np.abs(grad_g).sum(axis=1) <= allowed)   # the conditions hold already
+    ev[plain], U[plain] = 1.0, np.eye(r)
+    ok = corrected | plain
     S = np.zeros((nw, m, m), complex)
     S[:, np.arange(m - r), np.arange(m - r)] = np.sqrt(w[:, :m - r])
     S[:, m - r:, m - r:] = sq[:, :, None] * U * np.sqrt(np.maximum(ev, 0.0))[:, None, :]
     S[~ok] = 0.0
     return S
-
-
-def _least_norm(A, b):
-    """Least-norm solutions of ``A x = b`` for stacks ``A`` (nw, p, q), ``b`` (nw, p)."""
-    U, sv, Vh = np.linalg.svd(A, full_matrices=False)
-    keep = sv > 1e-12 * np.maximum(sv[:, :1], 1e-300)
-    coef = np.where(keep, (herm(U) @ b[:, :, None])[:, :, 0] / np.where(keep, sv, 1.0), 0.0)
-    return (herm(Vh) @ coef[:, :, None])[:, :, 0]
 
 
 def _gap(layout, best, lam, teff, Y, V, w, ndec, Gt):
@@ -564,7 +552,7 @@ def initial_frame(M, Dl, Dr, Gh) -> Frame:
     return Frame(Dl.copy(), Dr.copy(), None if Gh is None else Gh.copy(), X, Gt, lam, V)
 
 
-def diagonal_step(layout: MuLayout, theta, pair=exp_pair):
+def _diagonal_step(layout: MuLayout, theta, pair=exp_pair):
     """:func:`step_matrices` for a layout whose scalings are all diagonal
     (``layout.diagonal``): the diagonals of ``f(L)``, ``f(L)^-1``, ``f(R)``, ``f(R)^-1`` as
     vectors (nw, n), (nw, m), and dGt (nw, m, n)."""
@@ -583,7 +571,7 @@ def diagonal_step(layout: MuLayout, theta, pair=exp_pair):
 def moved(layout: MuLayout, st: Frame, theta, pair=exp_pair) -> Frame:
     """New frame after the step theta (re-centred update ``D <- f(L) D``, ``Gt <- Gt + dG``,
     module docstring); ``pair`` as in :func:`step_matrices`."""
-    step = diagonal_step if layout.diagonal else step_matrices
+    step = _diagonal_step if layout.diagonal else step_matrices
     return apply_step(st, step(layout, theta, pair))
 
 
@@ -599,7 +587,7 @@ def _right(B, a):
 
 def apply_step(st: Frame, mats) -> Frame:
     """The frame moved by the step matrices ``mats`` of :func:`step_matrices` or the diagonals
-    of :func:`diagonal_step`."""
+    of :func:`_diagonal_step`."""
     eL, eLi, eR, eRi, dG = mats
     X = _right(_left(eL, st.X), eRi)
     Dl = _left(eL, st.Dl)
@@ -626,6 +614,12 @@ def apply_step(st: Frame, mats) -> Frame:
 # driver
 # ---------------------------------------------------------------------------------------------
 
+def _d_cap(layout: MuLayout, d):
+    """Factor (<= 1) that keeps every log-scaling change of the steps ``d`` within D_CAP."""
+    dcap = np.abs(d[:, :layout.n_d]).max(axis=1) if layout.n_d else np.zeros(d.shape[0])
+    return np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))
+
+
 def _trust_region(layout, st: Frame, ia, model: _Model, sv, teff, radius):
     """Trust-region iterations on phi_t for the points ``ia`` (parameters scaled by ``sv``):
     a step is accepted when it achieves at least 1e-4 of the predicted decrease; the radius
@@ -640,8 +634,7 @@ def _trust_region(layout, st: Frame, ia, model: _Model, sv, teff, radius):
         mod = model.take(pend)
         dq, pred = mod.step(rad[pend])
         d = dq * sv[pend]
-        dcap = np.abs(d[:, :layout.n_d]).max(axis=1) if layout.n_d else np.zeros(pend.size)
-        shrink = np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))
+        shrink = _d_cap(layout, d)
         d *= shrink[:, None]
         pred *= shrink
         new = moved(layout, cur.take(pend), d)
@@ -687,8 +680,7 @@ def _predicted(layout: MuLayout, cur: Frame, model: _Model, sv, teff) -> Frame:
     ``-t' (1 - 1/KAPPA) H^+ d grad / d t'``; the predicted frame is kept where it lowers
     ``phi`` at the new smoothing, the current one elsewhere."""
     d = -(teff * (1.0 - 1.0 / KAPPA))[:, None] * model.solve(model.gdot) * sv
-    dcap = np.abs(d[:, :layout.n_d]).max(axis=1) if layout.n_d else np.zeros(d.shape[0])
-    d *= np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))[:, None]
+    d *= _d_cap(layout, d)[:, None]
     new = moved(layout, cur, d)
     fine = KAPPA * teff
     keep = _phi(new.lam, fine) < _phi(cur.lam, fine)

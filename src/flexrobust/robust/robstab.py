@@ -43,7 +43,6 @@ from ..lti.freqresp import as_omega, freqresp
 from ..lti.grids import frequency_grid
 from ..uncertain.system import UncertainSystem, as_uncertain
 from .frequency_sweep import Sweep, refine_peaks
-from ..lti.conditioning import better_conditioned
 from .mu_frequency_interval import interval_margin_bounds
 from .mussv import mussv
 from .perturbations import element_values
@@ -233,7 +232,6 @@ def _interval_certificate(M11, blocks, omega, upper: float, grid_lower: float) -
     A, B, C, D = (np.asarray(x, dtype=float) for x in (M11.A, M11.B, M11.C, M11.D))
     if A.shape[0] == 0:
         return grid_lower
-    A, B, C = better_conditioned(A, B, C)       # the resolvents near s = 0 (lti.conditioning)
     cap = upper if np.isfinite(upper) else 1e3 * max(grid_lower, 1.0)
     return interval_margin_bounds(A, B, C, D, blocks, grid, k_max=cap)
 
