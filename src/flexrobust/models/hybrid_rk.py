@@ -17,21 +17,25 @@ compiled and cached once for all plants):
 Integration (``advance_batch``): each sub-step is one step of an explicit Runge-Kutta tableau
 (by default the 12-stage, 8th-order method of Dormand & Prince, DOP853, whose coefficients are
 taken from ``scipy.integrate._ivp.dop853_coefficients``; the classical RK4 is available as a
-cheaper, less accurate option). If a guard turns negative over the step, the event is
-bracketed by re-integrating from the start of the step to trial times (always from the same,
-clean start, so no step ever integrates across a switch it has detected): each trial time is
-the root of the guard along the cubic Hermite interpolant of the current bracket (one extra
-right-hand side per trial that does not end the location), with a bisection whenever a trial
-did not halve the bracket.
+cheaper, less accurate option). If a guard turns negative over the step, the first event is
+located:
 
 - events of ``kind = 0`` change the right-hand side only through their reset (a hysteresis
-  reversal: until the memory is updated the old branch continues smoothly), so the
-  interpolant of a step across them is accurate and the reset is applied at the first trial
-  that lies past the guard;
+  reversal: until the memory is updated the old branch continues smoothly), so the step
+  across them is accurate, and so is its dense output: the event is the root of the guard
+  along the dense output (DOP853's continuous extension of order 7 at the cost of four more
+  right-hand sides; RK4's cubic Hermite interpolant at the cost of one), by regula falsi, and
+  the state there is taken from it; an event state in error by O(h^(q+1)) (q the order of
+  the dense output) at a bounded
+  number of events per second keeps the global order of the method;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
-  stiction); they are reset at the end of a bracket shorter than the event-time tolerance
-  ``ttol``, so that a switch is never integrated across by more than ``ttol``.
+  stiction); they are bracketed by re-integrating from the start of the step to trial times
+  (always from the same, clean start, so no step ever integrates across a switch it has
+  detected): each trial time is the root of the guard along the cubic Hermite interpolant of
+  the current bracket, with a bisection whenever a trial did not halve the bracket, and the
+  reset is applied at the end of a bracket shorter than the event-time tolerance ``ttol``,
+  so that a switch is never integrated across by more than ``ttol``.
 
 The reset is applied at a state just past the guard, so the guards of the new mode start
 non-negative. Between events the tableau's order holds; the tests measure it.
@@ -73,13 +77,16 @@ JUMP_TYPE = types.FunctionType(JUMP_SIG)
 
 _N = _dop853.N_STAGES
 TABLEAUX = {
-    # name: (A, b, c, order)
+    # name: (A, b, c, order, A_dense, D): A_dense holds the rows of the extra stages of the
+    # dense output (after the stage f(x1)), D its coefficients (see _dense_rows)
     "dop853": (np.ascontiguousarray(_dop853.A[:_N, :_N]),
                np.ascontiguousarray(_dop853.A[_N, :_N]),
-               np.ascontiguousarray(_dop853.C[:_N]), 8),
+               np.ascontiguousarray(_dop853.C[:_N]), 8,
+               np.ascontiguousarray(_dop853.A[_N + 1:]), np.ascontiguousarray(_dop853.D)),
     "rk4": (np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0],
                       [0.0, 0.0, 1.0, 0.0]]),
-            np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]), 4),
+            np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]), 4,
+            np.zeros((0, 5)), np.zeros((0, 5))),
 }
 
 # at most this many event iterations in one sub-step before the step is accepted as it is
@@ -87,7 +94,8 @@ MAX_EVENT_ITERATIONS = 1000
 
 
 def tableau(name: str):
-    """``(A, b, c, order)`` of a Runge-Kutta method by name (``"dop853"`` or ``"rk4"``)."""
+    """``(A, b, c, order, A_dense, D)`` of a Runge-Kutta method by name (``"dop853"`` or
+    ``"rk4"``); the last two define its dense output (:func:`_dense_rows`)."""
     if name not in TABLEAUX:
         raise InputError(f"unknown integration method {name!r}; choose one of "
                          f"{sorted(TABLEAUX)}")
@@ -124,26 +132,68 @@ def _rk_step(rhs, x, u, p, h, nc, A, b, K, xs, out, w, k0_ready):
 
 
 @kernel()
-def _hermite(x0, f0, x1, f1, h, theta, nc, out):
-    """Cubic Hermite interpolant of the step at ``t = theta h`` (memory from ``x0``)."""
-    t2 = theta * theta
-    t3 = t2 * theta
-    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
-    h10 = (t3 - 2.0 * t2 + theta) * h
-    h01 = -2.0 * t3 + 3.0 * t2
-    h11 = (t3 - t2) * h
-    for m in range(x0.size):
-        out[m] = x0[m]
+def _hermite_rows(x0, f0, x1, f1, h, nc, F):
+    """The first three rows of :func:`_dense_rows` for the interval ``[x0, x1]`` of length
+    ``h`` with end slopes ``f0``, ``f1``: alone, they are its cubic Hermite interpolant."""
     for m in range(nc):
-        out[m] = h00 * x0[m] + h10 * f0[m] + h01 * x1[m] + h11 * f1[m]
+        dx = x1[m] - x0[m]
+        F[0, m] = dx
+        F[1, m] = h * f0[m] - dx
+        F[2, m] = 2.0 * dx - h * (f1[m] + f0[m])
 
 
 @kernel()
-def _event_fraction(guard, xstart, x0, f0, x1, f1, h, nc, u, p, g0, g1, gs, xs, w):
-    """Earliest fraction ``theta`` in (0, 1] of the interval ``[x0, x1]`` (length ``h``) at which
-    a violated guard crosses zero along the cubic Hermite interpolant (regula falsi with the
-    Illinois modification); ``g0``, ``g1`` are the guards at the ends, ``xstart`` the start of
-    the step (the guards' reference)."""
+def _dense_rows(rhs, x, x1, u, p, h, nc, A_dense, D, K, F, xs, w):
+    """Rows ``F`` of the dense output of the step ``x -> x1`` (length ``h``, stages ``K[:s]``
+    of :func:`_rk_step`) at the cost of ``1 + len(A_dense)`` right-hand sides: ``K[s] = f(x1)``,
+    then the extra stages ``K[s + 1 + e] = f(x + h sum_j A_dense[e, j] K[j])``; the cubic
+    Hermite rows of :func:`_hermite_rows`, then ``F[3 + i] = h sum_j D[i, j] K[j]`` (for
+    DOP853 the continuous extension of order 7, Hairer, Norsett & Wanner sec. II.6, with the
+    coefficients of ``scipy.integrate._ivp.dop853_coefficients``; for RK4 the Hermite rows
+    alone, of order 3, whose O(h^4) error at the few events per second keeps the method's
+    global order 4). Returns the number of rows."""
+    s = K.shape[0] - 1 - A_dense.shape[0]
+    rhs(x1, u, p, K[s], w)
+    for m in range(nc, x.size):
+        xs[m] = x[m]
+    for e in range(A_dense.shape[0]):
+        for m in range(nc):
+            acc = 0.0
+            for j in range(s + 1 + e):
+                acc += A_dense[e, j] * K[j, m]
+            xs[m] = x[m] + h * acc
+        rhs(xs, u, p, K[s + 1 + e], w)
+    _hermite_rows(x, K[0], x1, K[s], h, nc, F)
+    for i in range(D.shape[0]):
+        for m in range(nc):
+            acc = 0.0
+            for j in range(K.shape[0]):
+                acc += D[i, j] * K[j, m]
+            F[3 + i, m] = h * acc
+    return 3 + D.shape[0]
+
+
+@kernel()
+def _dense_state(x0, F, n_rows, theta, nc, out):
+    """The dense output ``x0 + theta F_0 + theta (1 - theta) (F_1 + theta (F_2 + (1 - theta)
+    (F_3 + ...)))`` of its first ``n_rows`` rows at ``theta`` in [0, 1] (memory from ``x0``)."""
+    for m in range(x0.size):
+        out[m] = x0[m]
+    for m in range(nc):
+        y = 0.0
+        for i in range(n_rows - 1, -1, -1):
+            y += F[i, m]
+            y *= theta if i % 2 == 0 else 1.0 - theta
+        out[m] = x0[m] + y
+
+
+@kernel()
+def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
+    """Earliest fraction ``theta`` in (0, 1] of an interval from ``x0`` at which a violated
+    guard crosses zero along the dense output ``F`` (``n_rows`` rows, :func:`_dense_state`),
+    by regula falsi with the Illinois modification; ``g0``, ``g1`` are the guards at the ends,
+    ``xstart`` the start of the step (the guards' reference). The guard is negative at the
+    returned fraction."""
     best = 1.0
     for k in range(g1.size):
         if g1[k] >= 0.0:
@@ -157,7 +207,7 @@ def _event_fraction(guard, xstart, x0, f0, x1, f1, h, nc, u, p, g0, g1, gs, xs, 
             th = hi - ghi * (hi - lo) / (ghi - glo)
             if not (lo < th < hi):
                 th = 0.5 * (lo + hi)
-            _hermite(x0, f0, x1, f1, h, th, nc, xs)
+            _dense_state(x0, F, n_rows, th, nc, xs)
             guard(xstart, xs, u, p, gs, w)
             if gs[k] < 0.0:
                 hi, ghi = th, gs[k]
@@ -193,18 +243,30 @@ def _copy(src, dst):
 
 
 @kernel()
-def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, K, xb, g1, xl, fl, fh, xe, xs, gl,
-            ge, gs, w):
-    """Bracket the first event of the step ``x -> xb`` (length ``H``, guards ``g1``) by
-    re-integration from ``x``: trial times from the Hermite interpolant of the bracket (for a
-    discontinuous event with bisection whenever a trial did not halve the bracket, as its far
-    end integrated across the switch). Continuous events stop at the first trial past the
-    event, discontinuous ones when the bracket is shorter than ``ttol``. On return ``xb``
-    holds the state at the end of the bracket; returns ``(t_event, guard index)``."""
+def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, D, K, F, xb, g1, xl, fl, fh,
+            xe, xs, gl, ge, gs, w):
+    """Locate the first event of the step ``x -> xb`` (length ``H``, guards ``g1``).
+
+    Continuous events only (kind 0: the old right-hand side continues smoothly past them, so
+    the step is accurate across them): the event is the root of its guard along the step's
+    dense output (:func:`_dense_rows`), whose state there is accurate to the method's order;
+    no re-integration. A discontinuous event (kind 1): bracketing by re-integration from ``x``
+    to trial times from the Hermite interpolant of the bracket, with bisection whenever a trial
+    did not halve the bracket (as its far end integrated across the switch), until the bracket
+    is shorter than ``ttol`` or a trial ends past a continuous event only. On return ``xb``
+    holds the state at the end of the bracket (just past the event) and ``g1`` its guards;
+    returns ``(t_event, guard index)``."""
+    guard(x, x, u, p, gl, w)
+    if _first_violated(g1, kind, 1) < 0:
+        n_rows = _dense_rows(rhs, x, xb, u, p, H, nc, A_dense, D, K, F, xs, w)
+        theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w)
+        if theta < 1.0:
+            _dense_state(x, F, n_rows, theta, nc, xb)
+            guard(x, xb, u, p, g1, w)
+        return theta * H, _first_violated(g1, kind, -1)
     lo, hi = 0.0, H
     _copy(x, xl)
     _copy(K[0], fl)
-    guard(x, x, u, p, gl, w)
     rhs(xb, u, p, fh, w)
     k = _first_violated(g1, kind, -1)
     previous = 4.0 * H
@@ -218,7 +280,8 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, K, xb, g1, xl, fl, fh,
         else:
             # both ends are accurate for a continuous event: the interpolant's root is close;
             # aim a hair past it so that the trial lands beyond the event
-            theta = _event_fraction(guard, x, xl, fl, xb, fh, width, nc, u, p, gl, g1, gs, xs, w)
+            _hermite_rows(xl, fl, xb, fh, width, nc, F)
+            theta = _event_fraction(guard, x, xl, F, 3, nc, u, p, gl, g1, gs, xs, w)
             tau = lo + width * (theta + (0.0 if discontinuous else 1e-9))
         tau = min(max(tau, lo + 0.25 * ttol), hi - 0.25 * ttol)
         previous = width
@@ -241,10 +304,11 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, K, xb, g1, xl, fl, fh,
 
 
 @kernel()
-def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, K, bufs, g, w):
+def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K, F, bufs, g, w):
     """Advance ``x`` in place by ``hs`` with event handling; returns False when the event
-    budget ran out (the sub-step is then completed without further events). ``bufs`` (6, nx)
-    and ``g`` (4, ng) are scratch."""
+    budget ran out (the sub-step is then completed without further events). ``K`` (stages of
+    the step and of its dense output, nx), ``F`` (rows of the dense output, nx), ``bufs``
+    (6, nx) and ``g`` (4, ng) are scratch."""
     xb, xl, fl, fh, xe, xs = bufs[0], bufs[1], bufs[2], bufs[3], bufs[4], bufs[5]
     g1, gl, ge, gs = g[0], g[1], g[2], g[3]
     # memory inconsistent with the motion at the start (e.g. a given initial state): reset now
@@ -261,8 +325,8 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, K, bufs, g, w)
         if _first_violated(g1, kind, -1) < 0:
             _copy(xb, x)
             return True
-        tau, k = _locate(rhs, guard, x, u, p, rem, nc, kind, ttol, A, b, K, xb, g1, xl, fl,
-                         fh, xe, xs, gl, ge, gs, w)
+        tau, k = _locate(rhs, guard, x, u, p, rem, nc, kind, ttol, A, b, A_dense, D, K, F, xb,
+                         g1, xl, fl, fh, xe, xs, gl, ge, gs, w)
         _copy(xb, x)
         jump(x, k, u, p, w)
         rem -= tau
@@ -273,15 +337,17 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, K, bufs, g, w)
 
 
 @nb.njit(types.int64(RHS_TYPE, GUARD_TYPE, JUMP_TYPE, _mat, _mat, _mat, types.float64,
-                     types.int64, types.int64, types.int64[::1], types.float64, _mat, _vec, _mat),
-         cache=True)
-def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, W):
+                     types.int64, types.int64, types.int64[::1], types.float64, _mat, _vec, _mat,
+                     _mat, _mat), cache=True)
+def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, D, W):
     """Advance every row of ``X`` (B, nx) in place by ``h`` in ``n_sub`` equal sub-steps with
-    the inputs ``U`` (B or 1, nu) held and parameters ``P`` (B or 1, np). Returns the number of
-    sub-steps whose event budget ran out."""
+    the inputs ``U`` (B or 1, nu) held and parameters ``P`` (B or 1, np); ``A``, ``b``,
+    ``A_dense``, ``D`` as in :func:`tableau`. Returns the number of sub-steps whose event
+    budget ran out."""
     B, nx = X.shape
     ng = kind.size
-    K = np.empty((b.size, nx))
+    K = np.empty((b.size + 1 + A_dense.shape[0], nx))
+    F = np.empty((3 + D.shape[0], nx))
     bufs = np.empty((6, nx))
     g = np.empty((4, ng))
     x = np.empty(nx)
@@ -293,8 +359,8 @@ def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, W):
         for m in range(nx):
             x[m] = X[i, m]
         for _ in range(n_sub):
-            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, K, bufs, g,
-                            W):
+            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K,
+                            F, bufs, g, W):
                 failures += 1
         for m in range(nx):
             X[i, m] = x[m]
@@ -325,8 +391,9 @@ def make_kernels(rhs, guard, jump) -> HybridKernels:
     process (a fraction of a second: the integrator itself is cached)."""
 
     @nb.njit
-    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, W):
-        return advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, W)
+    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, D, W):
+        return advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense,
+                             D, W)
 
     @nb.njit
     def derivatives(X, U, P, W, DX):
@@ -456,7 +523,7 @@ class HybridPlant(Plant):
         tab = self._tableau
         failures = self._kernels.advance(X, U, self._params, float(h), n_sub,
                                          self.n_continuous, self._kinds, self.event_tolerance,
-                                         tab[0], tab[1], self._work)
+                                         tab[0], tab[1], tab[4], tab[5], self._work)
         if failures:
             warnings.warn(f"{failures} integration step(s) of {type(self).__name__} needed more "
                           f"than {MAX_EVENT_ITERATIONS} event iterations and were completed "

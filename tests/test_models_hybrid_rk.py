@@ -1,0 +1,187 @@
+"""The hybrid Runge-Kutta integrator on problems with closed-form solutions: the dense output
+of each tableau and the location of continuous events on it."""
+
+import numba as nb
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from flexrobust.models import hybrid_rk as hr
+
+ZETA = 0.1
+CENTRE = 0.1
+
+
+@nb.njit(hr.RHS_SIG)
+def _damped_rhs(x, u, p, dx, w):
+    dx[0] = x[1]
+    dx[1] = -x[0] - 2.0 * ZETA * x[1]
+
+
+@nb.njit(hr.RHS_SIG)
+def _reversing_rhs(x, u, p, dx, w):
+    # x'' = -(x - CENTRE s): the centre follows the direction s of the last half swing
+    dx[0] = x[1]
+    dx[1] = -(x[0] - CENTRE * x[2])
+    dx[2] = 0.0
+
+
+@nb.njit(hr.GUARD_SIG)
+def _reversing_guard(x0, x, u, p, g, w):
+    g[0] = x[2] * x[1]                       # >= 0 while moving in the direction s
+
+
+@nb.njit(hr.JUMP_SIG)
+def _reversing_jump(x, k, u, p, w):
+    x[2] = -x[2]
+
+
+class _ReversingOscillator(hr.HybridPlant):
+    """Swings about +-CENTRE, the sign flipping at every velocity reversal (a continuous
+    event of kind 0, like a hysteresis reversal): from rest at -1 the turning points are at
+    t = k pi with |x| = 1 + 2 CENTRE k."""
+
+    state_names = ("x", "v", "s")
+    input_names = ("u",)
+    output_names = ("x",)
+    _KERNELS = hr.make_kernels(_reversing_rhs, _reversing_guard, _reversing_jump)
+
+    def __init__(self, max_step, method):
+        super().__init__(self._KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(0,),
+                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-12,
+                         method=method)
+
+    def outputs(self, x, u):
+        return x[..., :1]
+
+
+def _exact_reversing(t):
+    k = np.floor(t / np.pi)
+    amplitude = 1.0 + 2.0 * CENTRE * k + CENTRE
+    s = np.where(k % 2 == 0, 1.0, -1.0)
+    tau = t - k * np.pi
+    return CENTRE * s - s * amplitude * np.cos(tau), s * amplitude * np.sin(tau)
+
+
+def _dense_error(method, h, theta=0.37):
+    A, b, _, _, A_dense, D = hr.tableau(method)
+    x = np.array([1.0, 0.0])
+    K = np.zeros((b.size + 1 + A_dense.shape[0], 2))
+    F = np.zeros((3 + D.shape[0], 2))
+    xs, x1, out = np.zeros(2), np.zeros(2), np.zeros(2)
+    u, p, w = np.zeros(1), np.zeros(1), np.zeros((1, 1))
+    hr._rk_step(_damped_rhs, x, u, p, h, 2, A, b, K, xs, x1, w, False)
+    rows = hr._dense_rows(_damped_rhs, x, x1, u, p, h, 2, A_dense, D, K, F, xs, w)
+    hr._dense_state(x, F, rows, theta, 2, out)
+    Ac = np.array([[0.0, 1.0], [-1.0, -2.0 * ZETA]])
+    return np.abs(out - expm(Ac * theta * h) @ x).max()
+
+
+@pytest.mark.parametrize("method, local_order", [("dop853", 8), ("rk4", 4)])
+def test_dense_output_has_the_stated_local_order(method, local_order):
+    """Inside one step the dense output errs by O(h^(q+1)) against the exact flow of a damped
+    oscillator (q = 7 for DOP853's continuous extension, 3 for the cubic Hermite of RK4), so
+    that an event state taken from it keeps the global order of the method."""
+    e1, e2 = _dense_error(method, 0.4), _dense_error(method, 0.2)
+    assert e2 < e1
+    assert np.log2(e1 / e2) > local_order - 0.5
+
+
+@pytest.mark.parametrize("method, order, step, bound", [("dop853", 8, 0.25, 1e-10),
+                                                       ("rk4", 4, 0.025, 5e-7)])
+def test_continuous_events_located_on_the_dense_output_keep_the_order(method, order, step,
+                                                                      bound):
+    """Three velocity reversals at t = k pi (inside steps, between samples of 0.5): each is
+    located, and the error at t = 10 against the closed form falls with the step at the
+    method's order."""
+    errors = []
+    for h in (step, step / 2):
+        plant = _ReversingOscillator(h, method)
+        x = np.array([-1.0, 0.0, 1.0])
+        flips = 0
+        for _ in range(20):
+            s = x[2]
+            x = plant.advance(x, np.zeros(1), 0.5)
+            flips += x[2] != s
+        assert flips == 3                                      # pi, 2 pi, 3 pi before t = 10
+        errors.append(np.abs(x[:2] - np.array(_exact_reversing(10.0))).max())
+    assert errors[0] < bound
+    assert np.log2(errors[0] / errors[1]) > order - 1.0
+
+
+FORCE = 0.3
+
+
+@nb.njit(hr.RHS_SIG)
+def _relay_rhs(x, u, p, dx, w):
+    # x'' = -x - FORCE m: a relay force that jumps when x changes sign (m is the side)
+    dx[0] = x[1]
+    dx[1] = -x[0] - FORCE * x[2]
+    dx[2] = 0.0
+
+
+@nb.njit(hr.GUARD_SIG)
+def _relay_guard(x0, x, u, p, g, w):
+    g[0] = x[2] * x[0]                       # >= 0 while x stays on the side m
+
+
+@nb.njit(hr.JUMP_SIG)
+def _relay_jump(x, k, u, p, w):
+    x[2] = -x[2]
+
+
+class _RelayOscillator(hr.HybridPlant):
+    """An oscillator under a relay force: the right-hand side jumps at x = 0 (an event of
+    kind 1). On the side m the state circles the centre -FORCE m, so from rest at 1 it
+    crosses zero at t = arccos(FORCE / 1.3) with speed (1.3^2 - FORCE^2)^(1/2)."""
+
+    state_names = ("x", "v", "m")
+    input_names = ("u",)
+    output_names = ("x",)
+    _KERNELS = hr.make_kernels(_relay_rhs, _relay_guard, _relay_jump)
+
+    def __init__(self, max_step, method):
+        super().__init__(self._KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(1,),
+                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-13,
+                         method=method)
+
+    def outputs(self, x, u):
+        return x[..., :1]
+
+
+def _exact_relay(t):
+    """Closed form of :class:`_RelayOscillator` from (1, 0, +1): on each side the motion is a
+    circle about -FORCE m, entered at x = 0; returns ``(x, v)`` at ``t`` and the number of
+    switches before."""
+    x, v, m, now, switches = 1.0, 0.0, 1.0, 0.0, 0
+    while True:
+        c = -FORCE * m
+        r = np.hypot(x - c, v)
+        phase = np.arctan2(-v, x - c)          # x - c = r cos(phase + s), v = -r sin(...)
+        # next crossing of x = 0 (cos(phase + s) = -c / r), not the one the state sits on
+        roots = np.array([1.0, -1.0]) * np.arccos(-c / r) - phase
+        s = np.min(np.where(roots % (2.0 * np.pi) > 1e-9, roots % (2.0 * np.pi), np.inf))
+        if now + s >= t:
+            s = t - now
+            return np.array([c + r * np.cos(phase + s), -r * np.sin(phase + s)]), switches
+        now += s
+        x, v, m, switches = 0.0, -r * np.sin(phase + s), -m, switches + 1
+
+
+@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.5), ("rk4", 4, 0.025)])
+def test_discontinuous_events_are_bracketed_and_keep_the_order(method, order, step):
+    """The relay switches (kind 1) are bracketed to 1e-13 s by re-integration, so the error
+    at t = 10 against the closed form falls with the step at the method's order."""
+    exact, n_switches = _exact_relay(10.0)
+    errors = []
+    for h in (step, step / 2):
+        plant = _RelayOscillator(h, method)
+        x = np.array([1.0, 0.0, 1.0])
+        switches = 0
+        for _ in range(20):
+            m = x[2]
+            x = plant.advance(x, np.zeros(1), 0.5)
+            switches += x[2] != m
+        assert switches == n_switches
+        errors.append(np.abs(x[:2] - exact).max())
+    assert np.log2(errors[0] / errors[1]) > order - 1.0
