@@ -20,7 +20,8 @@ Printed, measured in this run:
 The reference solution is our integrator with a step four times smaller and a 1e-12 s
 event tolerance. Errors are the largest deviation of the link angles [rad] over the first
 0.1 s (stick-slip makes the closed loop sensitive: any two fine solutions drift apart slowly
-after a borderline stick decision, so accuracy is compared before that).
+after a borderline stick decision, so accuracy is compared before that). Wall times are the
+best of three runs (two for the batches): the load of a shared machine only ever adds time.
 Run: ``python bench/bench_fjr_sim.py`` (about one to two minutes; one core).
 """
 
@@ -40,6 +41,7 @@ URDF = files("flexrobust") / "data" / "hd_arm_3dof.urdf"
 DT = 1e-3
 KP, KD = 300.0, 10.0          # link-side PD gains [N m/rad], [N m s/rad]
 GUARD_OFFSET = 1e-11          # solve_ivp events fire at guard = -1e-11
+REPEATS = 3                   # timings: best of this many runs
 
 
 def reference_signal(t, robot):
@@ -67,6 +69,13 @@ def run(robot, t_final, reference, x0):
     start = time.perf_counter()
     res = fr.sim.simulate(robot, make_pd(robot), t_final, DT, reference=reference, x0=x0)
     return res, time.perf_counter() - start
+
+
+def best_run(robot, t_final, reference, x0, repeats=REPEATS):
+    """:func:`run` ``repeats`` times; the result and the shortest wall time (the shared
+    machine's load only ever adds time)."""
+    runs = [run(robot, t_final, reference, x0) for _ in range(repeats)]
+    return runs[0][0], min(wall for _, wall in runs)
 
 
 class ScipyRobot(fr.sim.Plant):
@@ -134,7 +143,7 @@ def single_run_section(robot, x0):
     t10 = np.arange(0.0, 10.0 + DT / 2, DT)
     ref10 = reference_signal(t10, robot)
     run(robot, 0.01, ref10[:11], x0)                        # compile once per process
-    res, wall = run(robot, 10.0, ref10, x0)
+    res, wall = best_run(robot, 10.0, ref10, x0)
     print(f"1. single run, 10 s simulated: {wall:.3f} s wall, {10.0 / wall:.1f}x faster than "
           f"real time (step {robot.max_step * 1e3:.3f} ms, DOP853; tracking error "
           f"{np.max(np.abs(res.y[:, :3] - ref10[:, :3])):.3g} rad)")
@@ -158,8 +167,8 @@ def scipy_section(robot, x0, horizon, accuracy_horizon):
         chosen, err_scipy = rtol, link_error(res, truth)
         if err_scipy <= err_ours:
             break
-    _, wall_ours = run(robot, horizon, ref, x0)
-    _, wall_scipy = run(ScipyRobot(robot, chosen, chosen * 1e-3), horizon, ref, x0)
+    _, wall_ours = best_run(robot, horizon, ref, x0)
+    _, wall_scipy = best_run(ScipyRobot(robot, chosen, chosen * 1e-3), horizon, ref, x0)
     print(f"2. same model with solve_ivp (RK45, rtol {chosen:g}, atol {chosen * 1e-3:g}): "
           f"link-angle error over the first {accuracy_horizon:g} s vs the reference: ours "
           f"{err_ours:.1e} rad, solve_ivp {err_scipy:.1e} rad; wall time over {horizon:g} s: "
@@ -186,7 +195,7 @@ def batched_section(n_samples, horizon):
         batch = FlexibleJointRobot.stack([FlexibleJointRobot.from_urdf(
             URDF, joints=r.drives[0], **options) for r in robots])
         run(batch, 0.005, ref[:6], x0)
-        res, wall = run(batch, horizon, ref, x0)
+        res, wall = best_run(batch, horizon, ref, x0, repeats=2)
         single = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0], **options)
         exact = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0],
                                              max_step=robots[0].max_step / 4,
