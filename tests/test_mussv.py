@@ -319,6 +319,35 @@ def test_grid_warm_start_agrees_with_cold_start():
     assert np.all(grid.lower <= cold.upper * (1 + 1e-6))
 
 
+def test_points_that_fail_are_solved_again_from_the_other_start():
+    """Along the grid, a frequency that did not converge is solved again: a warm-started one
+    from Osborne balancing, a cold-started one from its nearest converged neighbour; the new
+    solution replaces the old one where it converged."""
+    from flexrobust.robust.mu_layout import MuLayout
+    from flexrobust.robust.mussv import _retry_other_start, _solve
+    bs = as_block_structure([[2, 2], [1, 1], [-1, 0], [-1, 0]])
+    layout = MuLayout(bs)
+    M = crandn(np.random.default_rng(21), 12, 5, 5)
+    ref = _solve(layout, M, None, 1e-4, 100, True)
+    assert ref["converged"].all()
+    # points 0-5 as if warm started from poor scalings, 6-11 as if cold started; 3 Newton
+    # iterations leave them unconverged except 6 and 11 (taken from the converged solve)
+    rng = np.random.default_rng(3)
+    shuffled = rng.permutation(12)
+    poor = tuple(None if ref[k] is None else ref[k][shuffled] for k in ("Dl", "Dr", "Gh"))
+    out = _solve(layout, M, poor, 1e-4, 3, True)
+    for k, v in ref.items():
+        if v is not None:
+            out[k][[6, 11]] = v[[6, 11]]
+    failed = ~out["converged"]
+    assert failed[:6].sum() >= 3 and failed[7:11].sum() >= 2
+    cold = np.arange(12) >= 6
+    _retry_other_start(layout, M, out, cold, 1e-4, 100, True, lambda idx: None)
+    assert out["converged"].all()
+    np.testing.assert_allclose(out["upper"], ref["upper"], rtol=3e-4)
+    assert np.all(out["lower"] <= out["upper"] * (1 + 1e-8))
+
+
 def test_scalings_layout_for_dk_iteration():
     bs = as_block_structure([[1, 1], [2, 0], [-1, 0], [2, 2]])
     M = crandn(np.random.default_rng(10), 5, 6, 6)

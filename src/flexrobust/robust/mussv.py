@@ -412,15 +412,15 @@ def _solve(layout, A, start, tol, max_iter, want_lower, target=None):
 
 def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
     """Warm start along the grid: every _STRIDE-th frequency from Osborne balancing, the
-    others from the scalings of their nearest solved neighbour."""
+    others from the scalings of their nearest solved neighbour; then the frequencies that did
+    not converge once more from the other start (:func:`_retry_other_start`)."""
     nw = A.shape[0]
     coarse = np.unique(np.r_[np.arange(0, nw, _STRIDE), nw - 1])
     rest = np.setdiff1d(np.arange(nw), coarse)
     pick = (lambda idx: None if target is None else target[idx])
     first = _solve(layout, A[coarse], None, tol, max_iter, want_lower, pick(coarse))
-    near = np.abs(rest[:, None] - coarse[None, :]).argmin(axis=1)
-    start = tuple(None if first[k] is None else first[k][near] for k in ("Dl", "Dr", "Gh"))
-    second = _solve(layout, A[rest], start, tol, max_iter, want_lower, pick(rest))
+    second = _solve(layout, A[rest], _nearest_start(first, coarse, rest), tol, max_iter,
+                    want_lower, pick(rest))
     out = {}
     for k, v in first.items():
         if v is None:
@@ -429,7 +429,41 @@ def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
         full = np.empty((nw,) + v.shape[1:], dtype=v.dtype)
         full[coarse], full[rest] = v, second[k]
         out[k] = full
+    cold = np.zeros(nw, bool)
+    cold[coarse] = True
+    _retry_other_start(layout, A, out, cold, tol, max_iter, want_lower, pick)
     return out
+
+
+def _nearest_start(solved, at, to):
+    """Warm start ``(Dl, Dr, Gh)`` for the frequencies ``to`` from the scalings of ``solved``
+    (the solutions at the frequencies ``at``) at the nearest grid index."""
+    near = np.abs(to[:, None] - at[None, :]).argmin(axis=1)
+    return tuple(None if solved[k] is None else solved[k][near] for k in ("Dl", "Dr", "Gh"))
+
+
+def _retry_other_start(layout, A, out, cold, tol, max_iter, want_lower, pick):
+    """Solve the frequencies of ``out`` that did not converge again, the warm-started ones
+    from Osborne balancing and the cold-started ones (``cold``) from their nearest converged
+    neighbour, and keep the new solution where it converged or has the lower bound. The
+    starting point matters for mixed structures: from some starts the smoothed Newton method
+    reaches the optimal bound while the dual certificate stays weak (the top eigenvector nearly
+    vanishes on a real block); the same point started elsewhere certifies. ``out`` is updated
+    in place."""
+    conv = np.flatnonzero(out["converged"])
+    failed = ~out["converged"]
+    for idx, start in ((np.flatnonzero(failed & ~cold), None),
+                       (np.flatnonzero(failed & cold), True)):
+        if idx.size == 0 or (start is not None and conv.size == 0):
+            continue
+        if start is not None:
+            start = _nearest_start({k: out[k][conv] if out[k] is not None else None
+                                    for k in ("Dl", "Dr", "Gh")}, conv, idx)
+        again = _solve(layout, A[idx], start, tol, max_iter, want_lower, pick(idx))
+        better = again["converged"] | (again["upper"] < out["upper"][idx])
+        for k, v in again.items():
+            if v is not None:
+                out[k][idx[better]] = v[better]
 
 
 def _bounds_met(out, tol):
