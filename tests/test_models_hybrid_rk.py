@@ -36,23 +36,29 @@ def _reversing_jump(x, k, u, p, w):
     x[2] = -x[2]
 
 
-class _ReversingOscillator(hr.HybridPlant):
+class _OneGuardPlant(hr.HybridPlant):
+    """Two continuous states (x, v), one memory state, one guard of kind ``KIND``."""
+
+    input_names = ("u",)
+    output_names = ("x",)
+
+    def __init__(self, max_step, method):
+        super().__init__(self.KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(self.KIND,),
+                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-13,
+                         method=method)
+
+    def outputs(self, x, u):
+        return x[..., :1]
+
+
+class _ReversingOscillator(_OneGuardPlant):
     """Swings about +-CENTRE, the sign flipping at every velocity reversal (a continuous
     event of kind 0, like a hysteresis reversal): from rest at -1 the turning points are at
     t = k pi with |x| = 1 + 2 CENTRE k."""
 
     state_names = ("x", "v", "s")
-    input_names = ("u",)
-    output_names = ("x",)
-    _KERNELS = hr.make_kernels(_reversing_rhs, _reversing_guard, _reversing_jump)
-
-    def __init__(self, max_step, method):
-        super().__init__(self._KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(0,),
-                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-12,
-                         method=method)
-
-    def outputs(self, x, u):
-        return x[..., :1]
+    KERNELS = hr.make_kernels(_reversing_rhs, _reversing_guard, _reversing_jump)
+    KIND = 0
 
 
 def _exact_reversing(t):
@@ -130,23 +136,14 @@ def _relay_jump(x, k, u, p, w):
     x[2] = -x[2]
 
 
-class _RelayOscillator(hr.HybridPlant):
+class _RelayOscillator(_OneGuardPlant):
     """An oscillator under a relay force: the right-hand side jumps at x = 0 (an event of
     kind 1). On the side m the state circles the centre -FORCE m, so from rest at 1 it
     crosses zero at t = arccos(FORCE / 1.3) with speed (1.3^2 - FORCE^2)^(1/2)."""
 
     state_names = ("x", "v", "m")
-    input_names = ("u",)
-    output_names = ("x",)
-    _KERNELS = hr.make_kernels(_relay_rhs, _relay_guard, _relay_jump)
-
-    def __init__(self, max_step, method):
-        super().__init__(self._KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(1,),
-                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-13,
-                         method=method)
-
-    def outputs(self, x, u):
-        return x[..., :1]
+    KERNELS = hr.make_kernels(_relay_rhs, _relay_guard, _relay_jump)
+    KIND = 1
 
 
 def _exact_relay(t):
