@@ -4,9 +4,11 @@
 Problems (issue 2, "Numbers to reach"): 12x12 complex matrices with three 4x4 full blocks on 200
 frequencies, taken (a) from a random stable 12x12 state-space system on a log grid and (b) as
 i.i.d. random matrices; and the mixed case with four 1x1 real scalars added (16x16). All
-timings are the best of ``--repeats`` runs (the system cases pass ``omega``, so ``mussv`` warm
-starts along the grid; the i.i.d. cases start every point cold), measured side by side in this process; dkpy runs on
-``--dkpy-points`` frequencies only (it is ~0.4 s per point) and its time is scaled to 200.
+timings are the best of ``--repeats`` runs (the floor, which is cheap, of at least 20, so that
+the ratios to it are not flattered by a slow floor on a loaded machine); the system cases pass
+``omega``, so ``mussv`` warm starts along the grid; the i.i.d. cases start every point cold.
+They are measured side by side in this process; dkpy runs on ``--dkpy-points`` frequencies
+only (it is ~0.4 s per point) and its time is scaled to 200.
 
 Run:  PYTHONPATH=src python bench/bench_mussv.py [--repeats 3] [--dkpy-points 8]
 """
@@ -79,7 +81,7 @@ def dkpy_points(M, idx):
 
 
 def run_case(name, M, blk, nblock, itype, repeats, dk_n, rows, omega=None):
-    svd_t, _ = best_time(lambda: np.linalg.svd(M), repeats)
+    svd_t, _ = best_time(lambda: np.linalg.svd(M), max(repeats, 20))
     full_t, res = best_time(lambda: fr.mussv(M, blk, omega), repeats)
     up_t, _ = best_time(lambda: fr.mussv(M, blk, omega, lower=False), repeats)
     ab_t, ref = best_time(lambda: ab13md_all(M, nblock, itype), max(1, repeats - 1))
