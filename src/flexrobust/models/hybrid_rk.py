@@ -25,9 +25,9 @@ located:
   across them is accurate, and so is its dense output: the event is the root of the guard
   along the dense output (DOP853's continuous extension of order 7 at the cost of four more
   right-hand sides; RK4's cubic Hermite interpolant at the cost of one), by regula falsi, and
-  the state there is taken from it; an event state in error by O(h^(q+1)) (q the order of
-  the dense output) at a bounded
-  number of events per second keeps the global order of the method;
+  the state there is taken from it, with no re-integration; an event state in error by
+  O(h^(q+1)) (q the order of the dense output) at a bounded number of events per second
+  keeps the global order of the method;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
