@@ -70,14 +70,15 @@ def _exact_reversing(t):
 
 
 def _dense_error(method, h, theta=0.37):
-    A, b, _, _, A_dense, D = hr.tableau(method)
+    A, b, _, _, A_dense, Q = hr.tableau(method)
     x = np.array([1.0, 0.0])
-    K = np.zeros((b.size + 1 + A_dense.shape[0], 2))
-    F = np.zeros((3 + D.shape[0], 2))
+    K = np.zeros((b.size + A_dense.shape[0], 2))
+    F = np.zeros((Q.shape[0], 2))
     xs, x1, out = np.zeros(2), np.zeros(2), np.zeros(2)
     u, p, w = np.zeros(1), np.zeros(1), np.zeros((1, 1))
     hr._rk_step(_damped_rhs, x, u, p, h, 2, A, b, K, xs, x1, w, False)
-    rows = hr._dense_rows(_damped_rhs, x, x1, u, p, h, 2, A_dense, D, K, F, xs, w)
+    rows = hr._dense_rows(_damped_rhs, x, u, p, h, 2, A_dense, Q, K, F, xs, w)
+    np.testing.assert_allclose(F[0], x1 - x, rtol=1e-13)           # ends at the step
     hr._dense_state(x, F, rows, theta, 2, out)
     Ac = np.array([[0.0, 1.0], [-1.0, -2.0 * ZETA]])
     return np.abs(out - expm(Ac * theta * h) @ x).max()
@@ -86,7 +87,7 @@ def _dense_error(method, h, theta=0.37):
 @pytest.mark.parametrize("method, local_order", [("dop853", 8), ("rk4", 4)])
 def test_dense_output_has_the_stated_local_order(method, local_order):
     """Inside one step the dense output errs by O(h^(q+1)) against the exact flow of a damped
-    oscillator (q = 7 for DOP853's continuous extension, 3 for the cubic Hermite of RK4), so
+    oscillator (q = 7 for the continuous extension of DOP853, 3 for that of RK4), so
     that an event state taken from it keeps the global order of the method."""
     e1, e2 = _dense_error(method, 0.4), _dense_error(method, 0.2)
     assert e2 < e1

@@ -24,10 +24,10 @@ located:
   reversal: until the memory is updated the old branch continues smoothly), so the step
   across them is accurate, and so is its dense output: the event is the root of the guard
   along the dense output (DOP853's continuous extension of order 7 at the cost of four more
-  right-hand sides; RK4's cubic Hermite interpolant at the cost of one), by regula falsi, and
-  the state there is taken from it, with no re-integration; an event state in error by
-  O(h^(q+1)) (q the order of the dense output) at a bounded number of events per second
-  keeps the global order of the method;
+  right-hand sides; RK4's of order 3 from its stages, at no cost), by regula falsi to the
+  event-time tolerance ``ttol``, and the reset is applied to the state there, with no
+  re-integration; an event state in error by O(h^(q+1)) (q the order of the dense output)
+  at a bounded number of events per second keeps the global order of the method;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
@@ -76,17 +76,24 @@ GUARD_TYPE = types.FunctionType(GUARD_SIG)
 JUMP_TYPE = types.FunctionType(JUMP_SIG)
 
 _N = _dop853.N_STAGES
+_B853 = _dop853.A[_N, :_N]
+_E0, _ES = np.eye(_dop853.N_STAGES_EXTENDED)[[0, _N]]
 TABLEAUX = {
-    # name: (A, b, c, order, A_dense, D): A_dense holds the rows of the extra stages of the
-    # dense output (after the stage f(x1)), D its coefficients (see _dense_rows)
-    "dop853": (np.ascontiguousarray(_dop853.A[:_N, :_N]),
-               np.ascontiguousarray(_dop853.A[_N, :_N]),
+    # name: (A, b, c, order, A_dense, Q): the dense output (see _dense_rows) with the extra
+    # stages A_dense (DOP853: f(x1) first) and the rows Q (the cubic Hermite rows in terms of
+    # the stages, then DOP853's D; RK4: its continuous extension of order 3)
+    "dop853": (np.ascontiguousarray(_dop853.A[:_N, :_N]), np.ascontiguousarray(_B853),
                np.ascontiguousarray(_dop853.C[:_N]), 8,
-               np.ascontiguousarray(_dop853.A[_N + 1:]), np.ascontiguousarray(_dop853.D)),
+               np.ascontiguousarray(_dop853.A[_N:]),
+               np.ascontiguousarray(np.vstack([
+                   np.r_[_B853, np.zeros(4)], _E0 - np.r_[_B853, np.zeros(4)],
+                   2.0 * np.r_[_B853, np.zeros(4)] - _ES - _E0, _dop853.D]))),
     "rk4": (np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0],
                       [0.0, 0.0, 1.0, 0.0]]),
             np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]), 4,
-            np.zeros((0, 5)), np.zeros((0, 5))),
+            np.zeros((0, 4)),
+            np.array([[1.0, 2.0, 2.0, 1.0], [5.0, -2.0, -2.0, -1.0],
+                      [-4.0, 4.0, 4.0, -4.0]]) / 6.0),
 }
 
 # at most this many event iterations in one sub-step before the step is accepted as it is
@@ -94,7 +101,7 @@ MAX_EVENT_ITERATIONS = 1000
 
 
 def tableau(name: str):
-    """``(A, b, c, order, A_dense, D)`` of a Runge-Kutta method by name (``"dop853"`` or
+    """``(A, b, c, order, A_dense, Q)`` of a Runge-Kutta method by name (``"dop853"`` or
     ``"rk4"``); the last two define its dense output (:func:`_dense_rows`)."""
     if name not in TABLEAUX:
         raise InputError(f"unknown integration method {name!r}; choose one of "
@@ -133,8 +140,8 @@ def _rk_step(rhs, x, u, p, h, nc, A, b, K, xs, out, w, k0_ready):
 
 @kernel()
 def _hermite_rows(x0, f0, x1, f1, h, nc, F):
-    """The first three rows of :func:`_dense_rows` for the interval ``[x0, x1]`` of length
-    ``h`` with end slopes ``f0``, ``f1``: alone, they are its cubic Hermite interpolant."""
+    """Rows ``F`` (:func:`_dense_state`) of the cubic Hermite interpolant of the interval
+    ``[x0, x1]`` of length ``h`` with end slopes ``f0``, ``f1``."""
     for m in range(nc):
         dx = x1[m] - x0[m]
         F[0, m] = dx
@@ -143,34 +150,34 @@ def _hermite_rows(x0, f0, x1, f1, h, nc, F):
 
 
 @kernel()
-def _dense_rows(rhs, x, x1, u, p, h, nc, A_dense, D, K, F, xs, w):
-    """Rows ``F`` of the dense output of the step ``x -> x1`` (length ``h``, stages ``K[:s]``
-    of :func:`_rk_step`) at the cost of ``1 + len(A_dense)`` right-hand sides: ``K[s] = f(x1)``,
-    then the extra stages ``K[s + 1 + e] = f(x + h sum_j A_dense[e, j] K[j])``; the cubic
-    Hermite rows of :func:`_hermite_rows`, then ``F[3 + i] = h sum_j D[i, j] K[j]`` (for
-    DOP853 the continuous extension of order 7, Hairer, Norsett & Wanner sec. II.6, with the
-    coefficients of ``scipy.integrate._ivp.dop853_coefficients``; for RK4 the Hermite rows
-    alone, of order 3, whose O(h^4) error at the few events per second keeps the method's
-    global order 4). Returns the number of rows."""
-    s = K.shape[0] - 1 - A_dense.shape[0]
-    rhs(x1, u, p, K[s], w)
+def _dense_rows(rhs, x, u, p, h, nc, A_dense, Q, K, F, xs, w):
+    """Rows ``F = h Q K`` (:func:`_dense_state`) of the dense output of the step from ``x`` of
+    length ``h`` whose stages ``K[:s]`` :func:`_rk_step` left, after the extra stages
+    ``K[s + e] = f(x + h sum_j A_dense[e, j] K[j])`` (``len(A_dense)`` right-hand sides).
+    DOP853: ``f(x1)``, three more stages and the continuous extension of order 7 (Hairer,
+    Norsett & Wanner sec. II.6; the coefficients of ``scipy.integrate._ivp.dop853_coefficients``,
+    whose first three rows are those of the cubic Hermite interpolant). RK4: no extra stage;
+    its continuous extension of order 3, ``b_1 = t - 3t^2/2 + 2t^3/3``,
+    ``b_2 = b_3 = t^2 - 2t^3/3``, ``b_4 = -t^2/2 + 2t^3/3`` in these rows; its O(h^4) error at
+    the few events per second keeps the method's global order 4. Returns the number of
+    rows."""
+    s = K.shape[0] - A_dense.shape[0]
     for m in range(nc, x.size):
         xs[m] = x[m]
     for e in range(A_dense.shape[0]):
         for m in range(nc):
             acc = 0.0
-            for j in range(s + 1 + e):
+            for j in range(s + e):
                 acc += A_dense[e, j] * K[j, m]
             xs[m] = x[m] + h * acc
-        rhs(xs, u, p, K[s + 1 + e], w)
-    _hermite_rows(x, K[0], x1, K[s], h, nc, F)
-    for i in range(D.shape[0]):
+        rhs(xs, u, p, K[s + e], w)
+    for i in range(Q.shape[0]):
         for m in range(nc):
             acc = 0.0
             for j in range(K.shape[0]):
-                acc += D[i, j] * K[j, m]
-            F[3 + i, m] = h * acc
-    return 3 + D.shape[0]
+                acc += Q[i, j] * K[j, m]
+            F[i, m] = h * acc
+    return Q.shape[0]
 
 
 @kernel()
@@ -188,12 +195,13 @@ def _dense_state(x0, F, n_rows, theta, nc, out):
 
 
 @kernel()
-def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
+def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w, tol):
     """Earliest fraction ``theta`` in (0, 1] of an interval from ``x0`` at which a violated
     guard crosses zero along the dense output ``F`` (``n_rows`` rows, :func:`_dense_state`),
-    by regula falsi with the Illinois modification; ``g0``, ``g1`` are the guards at the ends,
-    ``xstart`` the start of the step (the guards' reference). The guard is negative at the
-    returned fraction."""
+    by regula falsi with the Illinois modification until the bracket is shorter than ``tol``
+    (at least 1e-13); ``g0``, ``g1`` are the guards at the ends, ``xstart`` the start of the
+    step (the guards' reference). The guard is negative at the returned fraction."""
+    tol = max(tol, 1e-13)
     best = 1.0
     for k in range(g1.size):
         if g1[k] >= 0.0:
@@ -202,7 +210,7 @@ def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
         glo, ghi = g0[k], g1[k]
         side = 0
         for _ in range(40):
-            if glo - ghi <= 0.0 or hi - lo < 1e-13:
+            if glo - ghi <= 0.0 or hi - lo < tol:
                 break
             th = hi - ghi * (hi - lo) / (ghi - glo)
             if not (lo < th < hi):
@@ -243,7 +251,7 @@ def _copy(src, dst):
 
 
 @kernel()
-def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, D, K, F, xb, g1, xl, fl, fh,
+def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, g1, xl, fl, fh,
             xe, xs, gl, ge, gs, w):
     """Locate the first event of the step ``x -> xb`` (length ``H``, guards ``g1``).
 
@@ -258,8 +266,9 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, D, K, F, xb, 
     returns ``(t_event, guard index)``."""
     guard(x, x, u, p, gl, w)
     if _first_violated(g1, kind, 1) < 0:
-        n_rows = _dense_rows(rhs, x, xb, u, p, H, nc, A_dense, D, K, F, xs, w)
-        theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w)
+        n_rows = _dense_rows(rhs, x, u, p, H, nc, A_dense, Q, K, F, xs, w)
+        theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w,
+                                ttol / H)
         if theta < 1.0:
             _dense_state(x, F, n_rows, theta, nc, xb)
             guard(x, xb, u, p, g1, w)
@@ -281,7 +290,8 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, D, K, F, xb, 
             # both ends are accurate for a continuous event: the interpolant's root is close;
             # aim a hair past it so that the trial lands beyond the event
             _hermite_rows(xl, fl, xb, fh, width, nc, F)
-            theta = _event_fraction(guard, x, xl, F, 3, nc, u, p, gl, g1, gs, xs, w)
+            theta = _event_fraction(guard, x, xl, F, 3, nc, u, p, gl, g1, gs, xs, w,
+                                    ttol / width)
             tau = lo + width * (theta + (0.0 if discontinuous else 1e-9))
         tau = min(max(tau, lo + 0.25 * ttol), hi - 0.25 * ttol)
         previous = width
@@ -304,7 +314,7 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, D, K, F, xb, 
 
 
 @kernel()
-def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K, F, bufs, g, w):
+def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K, F, bufs, g, w):
     """Advance ``x`` in place by ``hs`` with event handling; returns False when the event
     budget ran out (the sub-step is then completed without further events). ``K`` (stages of
     the step and of its dense output, nx), ``F`` (rows of the dense output, nx), ``bufs``
@@ -325,7 +335,7 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K,
         if _first_violated(g1, kind, -1) < 0:
             _copy(xb, x)
             return True
-        tau, k = _locate(rhs, guard, x, u, p, rem, nc, kind, ttol, A, b, A_dense, D, K, F, xb,
+        tau, k = _locate(rhs, guard, x, u, p, rem, nc, kind, ttol, A, b, A_dense, Q, K, F, xb,
                          g1, xl, fl, fh, xe, xs, gl, ge, gs, w)
         _copy(xb, x)
         jump(x, k, u, p, w)
@@ -339,15 +349,15 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K,
 @nb.njit(types.int64(RHS_TYPE, GUARD_TYPE, JUMP_TYPE, _mat, _mat, _mat, types.float64,
                      types.int64, types.int64, types.int64[::1], types.float64, _mat, _vec, _mat,
                      _mat, _mat), cache=True)
-def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, D, W):
+def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, W):
     """Advance every row of ``X`` (B, nx) in place by ``h`` in ``n_sub`` equal sub-steps with
     the inputs ``U`` (B or 1, nu) held and parameters ``P`` (B or 1, np); ``A``, ``b``,
-    ``A_dense``, ``D`` as in :func:`tableau`. Returns the number of sub-steps whose event
+    ``A_dense``, ``Q`` as in :func:`tableau`. Returns the number of sub-steps whose event
     budget ran out."""
     B, nx = X.shape
     ng = kind.size
-    K = np.empty((b.size + 1 + A_dense.shape[0], nx))
-    F = np.empty((3 + D.shape[0], nx))
+    K = np.empty((b.size + A_dense.shape[0], nx))
+    F = np.empty((max(3, Q.shape[0]), nx))
     bufs = np.empty((6, nx))
     g = np.empty((4, ng))
     x = np.empty(nx)
@@ -359,7 +369,7 @@ def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_d
         for m in range(nx):
             x[m] = X[i, m]
         for _ in range(n_sub):
-            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, D, K,
+            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K,
                             F, bufs, g, W):
                 failures += 1
         for m in range(nx):
@@ -391,9 +401,9 @@ def make_kernels(rhs, guard, jump) -> HybridKernels:
     process (a fraction of a second: the integrator itself is cached)."""
 
     @nb.njit
-    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, D, W):
+    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, W):
         return advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense,
-                             D, W)
+                             Q, W)
 
     @nb.njit
     def derivatives(X, U, P, W, DX):
@@ -424,8 +434,9 @@ class HybridPlant(Plant):
     max_step : float
         Largest integration step [s]; :meth:`advance` splits longer steps.
     event_tolerance : float
-        Event-time tolerance [s]: brackets of events of kind 1 are narrowed to it, and no
-        trial step of the event location is shorter than a quarter of it.
+        Event-time tolerance [s]: events of kind 0 are located to it on the dense output,
+        brackets of events of kind 1 are narrowed to it, and no trial step of their location
+        is shorter than a quarter of it.
     method : str
         Runge-Kutta tableau, ``"dop853"`` (order 8, default) or ``"rk4"``.
     """
