@@ -37,14 +37,15 @@ def _reversing_jump(x, k, u, p, w):
 
 
 class _OneGuardPlant(hr.HybridPlant):
-    """Two continuous states (x, v), one memory state, one guard of kind ``KIND``."""
+    """Two continuous states (x, v), one memory state, one guard of kind ``KIND``, event-time
+    tolerance ``TTOL``."""
 
     input_names = ("u",)
     output_names = ("x",)
 
     def __init__(self, max_step, method):
         super().__init__(self.KERNELS, np.zeros(1), n_continuous=2, guard_kinds=(self.KIND,),
-                         work_shape=(1, 1), max_step=max_step, event_tolerance=1e-13,
+                         work_shape=(1, 1), max_step=max_step, event_tolerance=self.TTOL,
                          method=method)
 
     def outputs(self, x, u):
@@ -59,6 +60,7 @@ class _ReversingOscillator(_OneGuardPlant):
     state_names = ("x", "v", "s")
     KERNELS = hr.make_kernels(_reversing_rhs, _reversing_guard, _reversing_jump)
     KIND = 0
+    TTOL = 1e-10         # the plants' default: continuous events do not depend on it
 
 
 def _exact_reversing(t):
@@ -145,6 +147,7 @@ class _RelayOscillator(_OneGuardPlant):
     state_names = ("x", "v", "m")
     KERNELS = hr.make_kernels(_relay_rhs, _relay_guard, _relay_jump)
     KIND = 1
+    TTOL = 1e-13         # the switch is located to it
 
 
 def _exact_relay(t):

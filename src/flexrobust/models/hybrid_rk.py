@@ -24,10 +24,10 @@ located:
   reversal: until the memory is updated the old branch continues smoothly), so the step
   across them is accurate, and so is its dense output: the event is the root of the guard
   along the dense output (DOP853's continuous extension of order 7 at the cost of four more
-  right-hand sides; RK4's of order 3 from its stages, at no cost), by regula falsi to the
-  event-time tolerance ``ttol``, and the reset is applied to the state there, with no
-  re-integration; an event state in error by O(h^(q+1)) (q the order of the dense output)
-  at a bounded number of events per second keeps the global order of the method;
+  right-hand sides; RK4's of order 3 from its stages, at no cost), by regula falsi to 1e-13
+  of the step, and the reset is applied to the state there, with no re-integration; an
+  event state in error by O(h^(q+1)) (q the order of the dense output) at a bounded number
+  of events per second keeps the global order of the method;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
@@ -195,13 +195,15 @@ def _dense_state(x0, F, n_rows, theta, nc, out):
 
 
 @kernel()
-def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w, tol):
+def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
     """Earliest fraction ``theta`` in (0, 1] of an interval from ``x0`` at which a violated
     guard crosses zero along the dense output ``F`` (``n_rows`` rows, :func:`_dense_state`),
-    by regula falsi with the Illinois modification until the bracket is shorter than ``tol``
-    (at least 1e-13); ``g0``, ``g1`` are the guards at the ends, ``xstart`` the start of the
-    step (the guards' reference). The guard is negative at the returned fraction."""
-    tol = max(tol, 1e-13)
+    by regula falsi with the Illinois modification until the bracket is shorter than 1e-13;
+    ``g0``, ``g1`` are the guards at the ends, ``xstart`` the start of the step (the guards'
+    reference). The guard is negative at the returned fraction. (A looser bracket, e.g. the
+    event-time tolerance, saves a sixth of the guard evaluations of the bench batch but puts
+    an error |delta f| * bracket into the state where a reset changes the right-hand side,
+    which stops the convergence in the step.)"""
     best = 1.0
     for k in range(g1.size):
         if g1[k] >= 0.0:
@@ -210,7 +212,7 @@ def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w, t
         glo, ghi = g0[k], g1[k]
         side = 0
         for _ in range(40):
-            if glo - ghi <= 0.0 or hi - lo < tol:
+            if glo - ghi <= 0.0 or hi - lo < 1e-13:
                 break
             th = hi - ghi * (hi - lo) / (ghi - glo)
             if not (lo < th < hi):
@@ -267,8 +269,7 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
     guard(x, x, u, p, gl, w)
     if _first_violated(g1, kind, 1) < 0:
         n_rows = _dense_rows(rhs, x, u, p, H, nc, A_dense, Q, K, F, xs, w)
-        theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w,
-                                ttol / H)
+        theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w)
         if theta < 1.0:
             _dense_state(x, F, n_rows, theta, nc, xb)
             guard(x, xb, u, p, g1, w)
@@ -290,8 +291,7 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
             # both ends are accurate for a continuous event: the interpolant's root is close;
             # aim a hair past it so that the trial lands beyond the event
             _hermite_rows(xl, fl, xb, fh, width, nc, F)
-            theta = _event_fraction(guard, x, xl, F, 3, nc, u, p, gl, g1, gs, xs, w,
-                                    ttol / width)
+            theta = _event_fraction(guard, x, xl, F, 3, nc, u, p, gl, g1, gs, xs, w)
             tau = lo + width * (theta + (0.0 if discontinuous else 1e-9))
         tau = min(max(tau, lo + 0.25 * ttol), hi - 0.25 * ttol)
         previous = width
@@ -434,9 +434,9 @@ class HybridPlant(Plant):
     max_step : float
         Largest integration step [s]; :meth:`advance` splits longer steps.
     event_tolerance : float
-        Event-time tolerance [s]: events of kind 0 are located to it on the dense output,
-        brackets of events of kind 1 are narrowed to it, and no trial step of their location
-        is shorter than a quarter of it.
+        Event-time tolerance [s]: brackets of events of kind 1 are narrowed to it, and no
+        trial step of their location is shorter than a quarter of it (events of kind 0 are
+        located to 1e-13 of the step on its dense output).
     method : str
         Runge-Kutta tableau, ``"dop853"`` (order 8, default) or ``"rk4"``.
     """

@@ -445,25 +445,30 @@ def _nearest_start(solved, at, to):
 def _retry_other_start(layout, A, out, cold, tol, max_iter, want_lower, pick):
     """Solve the frequencies of ``out`` that did not converge again, the warm-started ones
     from Osborne balancing and the cold-started ones (``cold``) from their nearest converged
-    neighbour, and keep the new solution where it converged or has the lower bound. The
-    starting point matters for mixed structures: from some starts the smoothed Newton method
-    reaches the optimal bound while the dual certificate stays weak (the top eigenvector nearly
-    vanishes on a real block); the same point started elsewhere certifies. ``out`` is updated
-    in place."""
-    conv = np.flatnonzero(out["converged"])
-    failed = ~out["converged"]
-    for idx, start in ((np.flatnonzero(failed & ~cold), None),
-                       (np.flatnonzero(failed & cold), True)):
-        if idx.size == 0 or (start is not None and conv.size == 0):
+    neighbour (smoothed Newton kernel only). The new upper bound and its scalings replace the
+    old ones where they are lower, or converged within ``tol`` of them; the larger lower bound
+    is kept with its perturbation. The starting point matters for mixed structures: from some
+    starts the smoothed Newton method reaches the optimal bound while the dual certificate
+    stays weak (the top eigenvector nearly vanishes on a real block); the same point started
+    elsewhere certifies. ``out`` is updated in place."""
+    if _upper_kernel(layout) is not dg_upper_bound:
+        return                 # the analytic centres are convex: the start does not matter
+    for was_warm in (True, False):
+        idx = np.flatnonzero(~out["converged"] & (cold != was_warm))
+        conv = np.flatnonzero(out["converged"])
+        if idx.size == 0 or (not was_warm and conv.size == 0):
             continue
-        if start is not None:
-            start = _nearest_start({k: out[k][conv] if out[k] is not None else None
-                                    for k in ("Dl", "Dr", "Gh")}, conv, idx)
+        start = None if was_warm else _nearest_start(
+            {k: None if out[k] is None else out[k][conv] for k in ("Dl", "Dr", "Gh")}, conv, idx)
         again = _solve(layout, A[idx], start, tol, max_iter, want_lower, pick(idx))
-        better = again["converged"] | (again["upper"] < out["upper"][idx])
-        for k, v in again.items():
-            if v is not None:
-                out[k][idx[better]] = v[better]
+        old = out["upper"][idx]
+        upper = (again["upper"] < old) | (again["converged"] & (again["upper"] <= old * (1 + tol)))
+        lower = again["lower"] > out["lower"][idx]
+        for keys, take in ((("upper", "gap", "converged", "Dl", "Dr", "Gh"), upper),
+                           (("lower", "delta"), lower)):
+            for k in keys:
+                if out[k] is not None:
+                    out[k][idx[take]] = again[k][take]
 
 
 def _bounds_met(out, tol):
