@@ -620,24 +620,33 @@ def _d_cap(layout: MuLayout, d):
     return np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))
 
 
-def _trust_region(layout, st: Frame, ia, model: _Model, sv, teff, radius):
-    """Trust-region iterations on phi_t for the points ``ia`` (parameters scaled by ``sv``):
-    a step is accepted when it achieves at least 1e-4 of the predicted decrease; the radius
-    doubles after a good boundary step and shrinks fourfold after a poor or rejected one.
-    Returns the new state, the points whose search failed, and the new radii."""
-    cur = st.take(ia)
+def _view(obj, idx, n):
+    """``obj.take(idx)`` for reading only: ``obj`` itself when ``idx`` (a boolean mask or
+    sorted indices of its ``n`` points) selects every point, which saves the copy of the
+    batch at the common first trial and all-accepted steps."""
+    whole = idx.all() if idx.dtype == bool else idx.size == n
+    return obj if whole else obj.take(idx)
+
+
+def _trust_region(layout, cur: Frame, model: _Model, sv, teff, radius):
+    """Trust-region iterations on phi_t for the points of ``cur`` (updated in place;
+    parameters scaled by ``sv``): a step is accepted when it achieves at least 1e-4 of the
+    predicted decrease; the radius doubles after a good boundary step and shrinks fourfold
+    after a poor or rejected one. Returns the new state, the points whose search failed, and
+    the new radii."""
+    n = cur.lam.shape[0]
     f0 = _phi(cur.lam, teff)
     rad = radius.copy()
-    pend = np.arange(ia.size)
-    failed = np.zeros(ia.size, bool)
+    pend = np.arange(n)
+    failed = np.zeros(n, bool)
     for _ in range(TR_TRIALS):
-        mod = model.take(pend)
+        mod = _view(model, pend, n)
         dq, pred = mod.step(rad[pend])
         d = dq * sv[pend]
         shrink = _d_cap(layout, d)
         d *= shrink[:, None]
         pred *= shrink
-        new = moved(layout, cur.take(pend), d)
+        new = moved(layout, _view(cur, pend, n), d)
         act = _phi(new.lam, teff[pend]) - f0[pend]
         ratio = act / np.minimum(pred, -1e-300)
         ok = np.isfinite(act) & (act < 0) & (ratio > 1e-4)
@@ -645,7 +654,7 @@ def _trust_region(layout, st: Frame, ia, model: _Model, sv, teff, radius):
         rad[pend[good]] = np.minimum(rad[pend[good]] * 2.0, RAD_MAX)
         poor = ~ok | (ratio < 0.25)
         rad[pend[poor]] = np.maximum(rad[pend[poor]] / 4.0, RAD_MIN)
-        cur.put(pend[ok], new.take(ok))
+        cur.put(pend[ok], _view(new, ok, ok.size))
         stationary = ~ok & (pred >= -1e-15 * np.abs(f0[pend]))   # nothing to gain at this t
         collapsed = ~ok & ~stationary & (rad[pend] <= RAD_MIN)
         failed[pend[collapsed]] = True
@@ -684,7 +693,7 @@ def _predicted(layout: MuLayout, cur: Frame, model: _Model, sv, teff) -> Frame:
     new = moved(layout, cur, d)
     fine = KAPPA * teff
     keep = _phi(new.lam, fine) < _phi(cur.lam, fine)
-    cur.put(np.flatnonzero(keep), new.take(keep))
+    cur.put(np.flatnonzero(keep), _view(new, keep, keep.size))
     return cur
 
 
@@ -739,19 +748,21 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
             st.put(ia[up], sub)
             better = sub.lam[:, -1] < best_lam[ia[up]]
             best_lam[ia[up[better]]] = sub.lam[better, -1]
-            best.put(ia[up[better]], sub.take(better))
+            best.put(ia[up[better]], _view(sub, better, better.size))
             fresh, _, teff[up], _, _ = _local_model(layout, sub, t[ia[up]])
             model.assign(up, fresh)
         active[ia] &= gap[ia] > tol
         keep = np.flatnonzero(active[ia])
         if keep.size == 0:
             break
-        ia, model, sv, teff = ia[keep], model.take(keep), sv[keep], teff[keep]
-        new, failed, radius[ia] = _trust_region(layout, st, ia, model, sv, teff, radius[ia])
+        cur = _view(cur, keep, ia.size)        # cur is not used again: stepped in place
+        model = _view(model, keep, ia.size)
+        ia, sv, teff = ia[keep], sv[keep], teff[keep]
+        new, failed, radius[ia] = _trust_region(layout, cur, model, sv, teff, radius[ia])
         st.put(ia, new)
         better = new.lam[:, -1] < best_lam[ia]
         best_lam[ia[better]] = new.lam[better, -1]
-        best.put(ia[better], new.take(better))
+        best.put(ia[better], _view(new, better, better.size))
         vanished = best_lam[ia] <= 0.0           # mixed bound reached 0: mu = 0 is certified
         gap[ia[vanished]] = 0.0
         verified[ia[vanished]] = True
