@@ -77,7 +77,9 @@ JUMP_TYPE = types.FunctionType(JUMP_SIG)
 
 _N = _dop853.N_STAGES
 _B853 = _dop853.A[_N, :_N]
-_E0, _ES = np.eye(_dop853.N_STAGES_EXTENDED)[[0, _N]]
+# DOP853's weights, f(x) and f(x1) as rows over its extended stages (the Hermite rows of Q)
+_BX, _E0, _ES = np.r_[_B853, np.zeros(_dop853.N_STAGES_EXTENDED - _N)], *np.eye(
+    _dop853.N_STAGES_EXTENDED)[[0, _N]]
 TABLEAUX = {
     # name: (A, b, c, order, A_dense, Q): the dense output (see _dense_rows) with the extra
     # stages A_dense (DOP853: f(x1) first) and the rows Q (the cubic Hermite rows in terms of
@@ -85,9 +87,8 @@ TABLEAUX = {
     "dop853": (np.ascontiguousarray(_dop853.A[:_N, :_N]), np.ascontiguousarray(_B853),
                np.ascontiguousarray(_dop853.C[:_N]), 8,
                np.ascontiguousarray(_dop853.A[_N:]),
-               np.ascontiguousarray(np.vstack([
-                   np.r_[_B853, np.zeros(4)], _E0 - np.r_[_B853, np.zeros(4)],
-                   2.0 * np.r_[_B853, np.zeros(4)] - _ES - _E0, _dop853.D]))),
+               np.ascontiguousarray(np.vstack([_BX, _E0 - _BX, 2.0 * _BX - _ES - _E0,
+                                               _dop853.D]))),
     "rk4": (np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0],
                       [0.0, 0.0, 1.0, 0.0]]),
             np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]), 4,

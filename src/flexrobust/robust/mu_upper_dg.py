@@ -620,8 +620,8 @@ def _d_cap(layout: MuLayout, d):
     return np.minimum(1.0, D_CAP / np.maximum(dcap, 1e-300))
 
 
-def _view(obj, idx, n):
-    """``obj.take(idx)`` for reading only: ``obj`` itself when ``idx`` (a boolean mask or
+def _view(obj, idx, n=None):
+    """``obj.take(idx)`` for reading only: ``obj`` itself when ``idx`` (a boolean mask, or
     sorted indices of its ``n`` points) selects every point, which saves the copy of the
     batch at the common first trial and all-accepted steps."""
     whole = idx.all() if idx.dtype == bool else idx.size == n
@@ -654,7 +654,7 @@ def _trust_region(layout, cur: Frame, model: _Model, sv, teff, radius):
         rad[pend[good]] = np.minimum(rad[pend[good]] * 2.0, RAD_MAX)
         poor = ~ok | (ratio < 0.25)
         rad[pend[poor]] = np.maximum(rad[pend[poor]] / 4.0, RAD_MIN)
-        cur.put(pend[ok], _view(new, ok, ok.size))
+        cur.put(pend[ok], _view(new, ok))
         stationary = ~ok & (pred >= -1e-15 * np.abs(f0[pend]))   # nothing to gain at this t
         collapsed = ~ok & ~stationary & (rad[pend] <= RAD_MIN)
         failed[pend[collapsed]] = True
@@ -693,7 +693,7 @@ def _predicted(layout: MuLayout, cur: Frame, model: _Model, sv, teff) -> Frame:
     new = moved(layout, cur, d)
     fine = KAPPA * teff
     keep = _phi(new.lam, fine) < _phi(cur.lam, fine)
-    cur.put(np.flatnonzero(keep), _view(new, keep, keep.size))
+    cur.put(np.flatnonzero(keep), _view(new, keep))
     return cur
 
 
@@ -748,7 +748,7 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
             st.put(ia[up], sub)
             better = sub.lam[:, -1] < best_lam[ia[up]]
             best_lam[ia[up[better]]] = sub.lam[better, -1]
-            best.put(ia[up[better]], _view(sub, better, better.size))
+            best.put(ia[up[better]], _view(sub, better))
             fresh, _, teff[up], _, _ = _local_model(layout, sub, t[ia[up]])
             model.assign(up, fresh)
         active[ia] &= gap[ia] > tol
@@ -762,7 +762,7 @@ def dg_upper_bound(layout: MuLayout, M: np.ndarray, start=None, *, tol: float = 
         st.put(ia, new)
         better = new.lam[:, -1] < best_lam[ia]
         best_lam[ia[better]] = new.lam[better, -1]
-        best.put(ia[better], _view(new, better, better.size))
+        best.put(ia[better], _view(new, better))
         vanished = best_lam[ia] <= 0.0           # mixed bound reached 0: mu = 0 is certified
         gap[ia[vanished]] = 0.0
         verified[ia[vanished]] = True

@@ -419,7 +419,7 @@ def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
     rest = np.setdiff1d(np.arange(nw), coarse)
     pick = (lambda idx: None if target is None else target[idx])
     first = _solve(layout, A[coarse], None, tol, max_iter, want_lower, pick(coarse))
-    second = _solve(layout, A[rest], _nearest_start(first, coarse, rest), tol, max_iter,
+    second = _solve(layout, A[rest], _scalings(first, _nearest(coarse, rest)), tol, max_iter,
                     want_lower, pick(rest))
     out = {}
     for k, v in first.items():
@@ -435,11 +435,14 @@ def _solve_along_grid(layout, A, tol, max_iter, want_lower, target=None):
     return out
 
 
-def _nearest_start(solved, at, to):
-    """Warm start ``(Dl, Dr, Gh)`` for the frequencies ``to`` from the scalings of ``solved``
-    (the solutions at the frequencies ``at``) at the nearest grid index."""
-    near = np.abs(to[:, None] - at[None, :]).argmin(axis=1)
-    return tuple(None if solved[k] is None else solved[k][near] for k in ("Dl", "Dr", "Gh"))
+def _nearest(at, to):
+    """For every grid index of ``to``, the position in ``at`` of the nearest one."""
+    return np.abs(to[:, None] - at[None, :]).argmin(axis=1)
+
+
+def _scalings(solved, idx):
+    """The warm start ``(Dl, Dr, Gh)`` of the solutions ``solved`` at the positions ``idx``."""
+    return tuple(None if solved[k] is None else solved[k][idx] for k in ("Dl", "Dr", "Gh"))
 
 
 def _retry_other_start(layout, A, out, cold, tol, max_iter, want_lower, pick):
@@ -458,8 +461,7 @@ def _retry_other_start(layout, A, out, cold, tol, max_iter, want_lower, pick):
         conv = np.flatnonzero(out["converged"])
         if idx.size == 0 or (not was_warm and conv.size == 0):
             continue
-        start = None if was_warm else _nearest_start(
-            {k: None if out[k] is None else out[k][conv] for k in ("Dl", "Dr", "Gh")}, conv, idx)
+        start = None if was_warm else _scalings(out, conv[_nearest(conv, idx)])
         again = _solve(layout, A[idx], start, tol, max_iter, want_lower, pick(idx))
         old = out["upper"][idx]
         upper = (again["upper"] < old) | (again["converged"] & (again["upper"] <= old * (1 + tol)))
