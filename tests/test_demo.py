@@ -2,18 +2,37 @@
 not robust, the mu design is) and its claims must be checkable."""
 
 import json
+import warnings
+from pathlib import Path
 
 import control as ct
 import numpy as np
 import pytest
 
 from flexrobust import demo
+from flexrobust.errors import NumericalWarning
 from flexrobust.lti.freqresp import freqresp
 
 
 @pytest.fixture(scope="module")
-def result():
-    return demo.run(samples=12, figures=False)
+def run_with_warnings():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NumericalWarning)
+        res = demo.run(samples=12, figures=False)
+    return res, [w for w in caught if issubclass(w.category, NumericalWarning)]
+
+
+@pytest.fixture(scope="module")
+def result(run_with_warnings):
+    return run_with_warnings[0]
+
+
+def test_only_the_demos_own_calls_warn(run_with_warnings):
+    """musyn's K-steps and peak search keep their numerical warnings to themselves (they
+    use neither the H-infinity lower bound nor loose bounds below the peak); what reaches the
+    user is about the results it reports: here the nominal design's uncertified optimum."""
+    _, caught = run_with_warnings
+    assert {Path(w.filename).name for w in caught} <= {"demo.py"}
 
 
 def test_nominal_design_is_not_robust_and_mu_design_is(result):

@@ -185,9 +185,18 @@ def dk_step(plant: ScaledPlant, best: Candidate, fit: ScalingFit, problem: Itera
     """D-K K-step: ``min_K ||D_l F_l(P, K) D_r^-1||_inf`` on the D-scaled plant, warm-started
     at the previous controller's fitted scaled peak. Returns ``(K, gamma)``."""
     hi = best.mu_peak * max(fit.peak, 1.0) * _BRACKET_MARGIN
-    K, _, gamma, _ = hinfsyn(plant.at(1.0), problem.nmeas, problem.ncon,
-                             gamma_tol=options.gamma_tol,
-                             gamma_bracket=(_BRACKET_WIDTH * hi, hi), check_assumptions=False)
+    return _k_step(plant.at(1.0), problem, gamma_tol=options.gamma_tol,
+                   gamma_bracket=(_BRACKET_WIDTH * hi, hi), check_assumptions=False)
+
+
+def _k_step(P, problem: IterationProblem, **options):
+    """``(K, gamma)`` of ``hinfsyn(P, ...)`` without its numerical warnings: a K-step uses the
+    controller and its norm only, never the lower bound of the optimum (which SLICOT's
+    failures near an ill-conditioned optimum leave uncertified), and the controller is judged
+    by the mu of its closed loop, which musyn certifies at the end."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumericalWarning)
+        K, _, gamma, _ = hinfsyn(P, problem.nmeas, problem.ncon, **options)
     return K, gamma
 
 
@@ -212,8 +221,7 @@ def _log(rec: MusynIteration, best: float) -> None:
 
 def _initial(problem: IterationProblem, options: IterationOptions) -> Candidate:
     """K-step with D = I (the standard assumptions are checked here, with their messages)."""
-    K, _, gamma, _ = hinfsyn(problem.P, problem.nmeas, problem.ncon,
-                             gamma_tol=options.gamma_tol)
+    K, gamma = _k_step(problem.P, problem, gamma_tol=options.gamma_tol)
     cand = _evaluate(problem, K, gamma, None, None)
     if not cand.stable:
         raise SynthesisError("the initial H-infinity controller does not stabilise P "

@@ -31,12 +31,13 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 
-from ..errors import DimensionError, InputError
+from ..errors import DimensionError, InputError, NumericalWarning
 from ..lti.discretize import as_statespace, c2d, d2c
 from ..lti.freqresp import as_omega, freqresp
 from ..lti.grids import frequency_grid, natural_frequencies
@@ -254,8 +255,11 @@ def _certificate(CL: ct.StateSpace, structure: BlockStructure, omega: np.ndarray
     grid = np.unique(np.concatenate([base, omega[omega < (np.pi / dt if dt else np.inf)]]))
 
     def evaluate(w):
-        return {"upper": np.atleast_1d(mussv(freqresp(CL, w), structure, w,
-                                             lower=False).upper)}
+        # locates the peaks only: the certificate below solves every point again, and warns
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NumericalWarning)
+            return {"upper": np.atleast_1d(mussv(freqresp(CL, w), structure, w,
+                                                 lower=False).upper)}
 
     sweep = refine_peaks(evaluate, Sweep(grid, evaluate(grid)), ("upper",), n_peaks=3)
     mu = mussv(freqresp(CL, sweep.omega), structure, sweep.omega)
