@@ -118,6 +118,78 @@ def test_continuous_events_located_on_the_dense_output_keep_the_order(method, or
     assert np.log2(errors[0] / errors[1]) > order - 1.0
 
 
+THRESHOLDS = (0.336, 0.318)
+KICK = 0.2
+
+
+@nb.njit(hr.RHS_SIG)
+def _kicked_rhs(x, u, p, dx, w):
+    dx[0] = x[1]
+    dx[1] = -x[0]
+    dx[2] = 0.0
+    dx[3] = 0.0
+
+
+@nb.njit(hr.GUARD_SIG)
+def _kicked_guard(x0, x, u, p, g, w):
+    # >= 0 until x falls below threshold k for the first time (memory x[2 + k] = 0)
+    g[0] = x[0] - THRESHOLDS[0] if x[2] == 0.0 else 1.0
+    g[1] = x[0] - THRESHOLDS[1] if x[3] == 0.0 else 1.0
+
+
+@nb.njit(hr.JUMP_SIG)
+def _kicked_jump(x, k, u, p, w):
+    x[2 + k] = 1.0
+    x[1] -= KICK
+
+
+class _KickedOscillator(hr.HybridPlant):
+    """x'' = -x from (1, 0), kicked by -KICK in velocity as x falls through each of two close
+    thresholds: two continuous events 0.02 s apart, whose times the final state depends on."""
+
+    state_names = ("x", "v", "crossed_0", "crossed_1")
+    input_names = ("u",)
+    output_names = ("x",)
+
+    def __init__(self, max_step, method):
+        super().__init__(hr.make_kernels(_kicked_rhs, _kicked_guard, _kicked_jump), np.zeros(1),
+                         n_continuous=2, guard_kinds=(0, 0), work_shape=(1, 1),
+                         max_step=max_step, event_tolerance=1e-10, method=method)
+
+    def outputs(self, x, u):
+        return x[..., :1]
+
+
+def _exact_kicked(t):
+    """Closed form of :class:`_KickedOscillator`: ``(x, v)`` at ``t`` and the event times."""
+    x, v, now, times = 1.0, 0.0, 0.0, []
+    for a in THRESHOLDS:
+        r, phase = np.hypot(x, v), np.arctan2(-v, x)         # x = r cos(phase + s)
+        s = np.arccos(a / r) - phase
+        now += s
+        x, v = a, -r * np.sin(phase + s) - KICK
+        times.append(now)
+    r, phase = np.hypot(x, v), np.arctan2(-v, x)
+    s = t - now
+    return np.array([r * np.cos(phase + s), -r * np.sin(phase + s)]), times
+
+
+@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.6), ("rk4", 4, 0.05)])
+def test_two_events_inside_one_step(method, order, step):
+    """Both kicks fall inside one step, the second in the rest of it after the first: both
+    are located on the dense outputs, and the error at t = 3 falls with the step at the
+    method's order."""
+    exact, times = _exact_kicked(3.0)
+    errors = []
+    for h in (step, step / 2):                       # steps of 3.0 s / whole numbers
+        assert np.floor(times[0] / h) == np.floor(times[1] / h)       # one step holds both
+        x = _KickedOscillator(h, method).advance(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(1),
+                                                 3.0)
+        assert np.all(x[2:] == 1.0)
+        errors.append(np.abs(x[:2] - exact).max())
+    assert np.log2(errors[0] / errors[1]) > order - 1.0
+
+
 FORCE = 0.3
 
 

@@ -218,6 +218,9 @@ def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
             th = hi - ghi * (hi - lo) / (ghi - glo)
             if not (lo < th < hi):
                 th = 0.5 * (lo + hi)
+            # at least 0.4e-13 from either end: once the secant has converged to the root,
+            # the next trial lands on its other side and closes the bracket
+            th = min(max(th, lo + 0.4e-13), hi - 0.4e-13)
             _dense_state(x0, F, n_rows, th, nc, xs)
             guard(xstart, xs, u, p, gs, w)
             if gs[k] < 0.0:
