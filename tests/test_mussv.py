@@ -220,6 +220,57 @@ def test_mixed_real_complex_brute_force():
         check_perturbation(M, res)
 
 
+@pytest.mark.parametrize("M, blk, mu", [
+    # the loop closes through the real scalar alone (a complex block without gain, as at the
+    # infinite-frequency limit of robstab's feedback(c * 2 / (m s^2 + 0.3 s + 1), 1))
+    ([[0.0, 0.0], [-0.4472136, -0.4]], [[1, 0], [-1, 0]], 0.4),
+    ([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.2, -0.1, 0.7]], [[1, 0], [1, 0], [-1, 0]], 0.7),
+])
+def test_loops_through_one_block_are_found(M, blk, mu):
+    """mu >= mu_k(M_kk) with the other blocks at zero: on a (block-)triangular M that is
+    mu itself, found for a real parameter whatever sign the power iteration starts with."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fr.NumericalWarning)
+        res = fr.mussv(np.array(M, complex), blk)
+    assert res.lower == pytest.approx(mu, abs=1e-9)
+    assert res.upper == pytest.approx(mu, abs=1e-6)
+    if mu > 0:
+        check_perturbation(M, res)
+
+
+@pytest.mark.parametrize("blk, dominant", [([[2, 2], [2, 0], [-1, 0]], 0),
+                                            ([[2, 2], [2, 0], [-1, 0]], 1),
+                                            ([[2, 2], [2, 0], [-2, 0]], 2)])
+def test_single_block_bound_of_each_kind(blk, dominant):
+    """On a block lower-triangular M, det(I - M Delta) is the product over the blocks, so
+    mu = max_k mu_k(M_kk) (sigma_max, spectral radius, largest real eigenvalue); the
+    one-block bound attains it with a destabilising perturbation of that block alone."""
+    from flexrobust.robust.mu_layout import MuLayout
+    from flexrobust.robust.mu_lower_power import _single_block_bound
+
+    rng = np.random.default_rng(7 + dominant)
+    bs = as_block_structure(blk)
+    M = np.tril(crandn(rng, *bs.m_shape))
+    rows, cols = bs.m_row_slices(), bs.m_col_slices()
+    for k, (r, c) in enumerate(zip(rows, cols)):
+        M[r, c] = crandn(rng, r.stop - r.start, c.stop - c.start) * (1.0 if k == dominant
+                                                                     else 0.1)
+    real = M[rows[2], cols[2]].real
+    M[rows[2], cols[2]] = (real + real.T) * (1.5 if dominant == 2 else 0.05)   # real spectrum
+    parts = [np.linalg.norm(M[rows[0], cols[0]], 2),
+             np.abs(np.linalg.eigvals(M[rows[1], cols[1]])).max(),
+             np.abs(np.linalg.eigvals(M[rows[2], cols[2]]).real).max()]
+    lower, delta = _single_block_bound(MuLayout(bs), M[None])
+    assert lower[0] == pytest.approx(max(parts), rel=1e-12)
+    assert int(np.argmax(parts)) == dominant
+    res = fr.mussv(M, blk)
+    assert res.lower == pytest.approx(max(parts), rel=1e-9)
+    check_perturbation(M, res)
+    D = delta[0]
+    assert abs(np.linalg.det(np.eye(M.shape[0]) - M @ D)) < 1e-10
+    assert np.linalg.norm(D, 2) * lower[0] == pytest.approx(1.0, rel=1e-9)
+
+
 def test_pure_real_on_complex_matrix_brute_force():
     """Two real scalars on a complex 2x2 matrix: det(I - M Delta) = 0 needs delta_2(delta_1)
     real, which happens at isolated points; the upper bound must cover the brute-force mu."""

@@ -28,6 +28,12 @@ always yields a perturbation that is real on the real blocks.
 The iteration runs on the D-scaled matrix ``X = D_l M D_r^-1`` of the upper bound, started from
 its top singular vector: X has the same mu, and since D commutes with Delta the perturbation
 found for X is also one for M (``D_r^-1 Delta D_l = Delta``).
+
+Where the power bound stays below the upper bound, it is compared with the bound of each block
+alone (:func:`_single_block_bound`, ``mu(M) >= mu_k(M_kk)``, the other blocks at zero), which
+finds the loops that close through one block: the mixed iteration can settle on the wrong sign
+of a real parameter when the coupled complex blocks carry no gain (seen at the
+infinite-frequency limit of a loop ``c * 2 / (m s^2 + 0.3 s + 1)``: power bound 0, mu 0.4).
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ from .mu_layout import MuLayout
 __all__ = ["PowerLowerBound", "power_lower_bound"]
 
 _TINY = 1e-300
+_TIGHT = 1e-6      # a power bound within this of the upper bound is not improved on
 
 
 @dataclass
@@ -222,6 +229,46 @@ def _phase_repair(N, cx, upper):
     return best_x, _phase(1.0 / np.where(mu == 0, 1.0, mu)), found
 
 
+def _single_block_bound(layout: MuLayout, A):
+    """``mu(M) >= mu_k(M_kk)`` for each block ``k`` alone (the others zero), with
+    ``M_kk = M[zrows_k, wcols_k]``: ``sigma_max`` of a full block's part (``Delta_k = v u^H /
+    sigma`` from its top singular pair), the spectral radius of a repeated complex scalar's,
+    the largest real eigenvalue in modulus of a repeated real scalar's (``Delta_k = I /
+    lambda``). It catches the loops that close through one block, which the power iteration
+    can miss: a real parameter whose sign the iteration got wrong at zero or infinite
+    frequency, where M is real and the coupled blocks carry no gain. Returns ``(lower,
+    delta)`` as :func:`power_lower_bound` (``delta`` NaN where ``lower == 0``)."""
+    nw = A.shape[0]
+    lower = np.zeros(nw)
+    delta = np.full((nw, layout.m, layout.n), np.nan, complex)
+    for g in layout.groups:
+        Mkk = A[:, g.zrows[:, :, None], g.wcols[:, None, :]]          # (nw, nb, cols, rows)
+        if g.kind == "full":
+            U, sv, Vh = np.linalg.svd(Mkk)
+            value = sv[..., 0]
+            Dk = (Vh[..., 0, :].conj()[..., :, None] * U[..., :, 0].conj()[..., None, :]
+                  / np.maximum(value, _TINY)[..., None, None])
+        else:
+            ev = np.linalg.eigvals(Mkk)
+            if g.kind == "real":
+                isreal = np.abs(ev.imag) <= 1e-9 * np.maximum(np.abs(ev), _TINY)
+                score, ev = np.where(isreal, np.abs(ev.real), 0.0), ev.real.astype(complex)
+            else:
+                score = np.abs(ev)
+            pick = np.argmax(score, axis=-1)[..., None]
+            value = np.take_along_axis(score, pick, -1)[..., 0]
+            lam = np.take_along_axis(ev, pick, -1)[..., 0]
+            Dk = np.eye(g.rows) / np.where(value > 0, lam, 1.0)[..., None, None]
+        for b in range(g.n_blocks):
+            better = value[:, b] > lower
+            if better.any():
+                lower[better] = value[better, b]
+                delta[better] = 0.0
+                rows, cols = g.wcols[b][:, None], g.zrows[b][None, :]
+                delta[np.flatnonzero(better)[:, None, None], rows, cols] = Dk[better, b]
+    return lower, delta
+
+
 def power_lower_bound(layout: MuLayout, A: np.ndarray, b0: np.ndarray, upper: np.ndarray, *,
                       iters: int = 60, tol: float = 1e-9) -> PowerLowerBound:
     """Power-iteration lower bound of mu on every matrix of ``A`` (nw, n, m).
@@ -251,4 +298,9 @@ def power_lower_bound(layout: MuLayout, A: np.ndarray, b0: np.ndarray, upper: np
     found &= scale > 0
     lower = np.where(found, 1.0 / np.where(found, scale, 1.0), 0.0)
     delta[~found] = np.nan
+    loose = np.flatnonzero(lower < upper * (1.0 - _TIGHT))
+    if loose.size:
+        single, single_delta = _single_block_bound(layout, A[loose])
+        better = single > lower[loose]
+        lower[loose[better]], delta[loose[better]] = single[better], single_delta[better]
     return PowerLowerBound(lower=lower, delta=delta, iterations=it)
