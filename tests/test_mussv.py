@@ -239,6 +239,7 @@ def test_loops_through_one_block_are_found(M, blk, mu):
 
 
 @pytest.mark.parametrize("blk, dominant", [([[2, 2], [2, 0], [-1, 0]], 0),
+                                            ([[3, 2], [2, 0], [-1, 0]], 0),
                                             ([[2, 2], [2, 0], [-1, 0]], 1),
                                             ([[2, 2], [2, 0], [-2, 0]], 2)])
 def test_single_block_bound_of_each_kind(blk, dominant):
