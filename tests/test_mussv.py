@@ -272,6 +272,25 @@ def test_single_block_bound_of_each_kind(blk, dominant):
     assert np.linalg.norm(D, 2) * lower[0] == pytest.approx(1.0, rel=1e-9)
 
 
+@pytest.mark.filterwarnings("ignore::flexrobust.NumericalWarning")      # loose at one point
+def test_triangular_real_stacks_on_a_grid_keep_finite_valid_bounds():
+    """Real lower-triangular matrices decouple the blocks: the optimal scaling drives one
+    block's scale towards zero (ratios of 1e-190 were seen), which overflowed the scalings
+    normalised on the last block (NaN bounds, or eigvalsh failing on the grid). For two real
+    scalars mu = max |m_kk| exactly."""
+    rng = np.random.default_rng(1)
+    M = np.tril(rng.standard_normal((30, 2, 2))).astype(complex)
+    res = fr.mussv(M, [[-1, 0], [-1, 0]], np.logspace(-1, 1, 30))
+    exact = np.abs(np.diagonal(M.real, axis1=1, axis2=2)).max(axis=1)
+    np.testing.assert_allclose(res.upper, exact, rtol=2e-4)              # mussv tol 1e-4
+    np.testing.assert_allclose(res.lower, exact, rtol=1e-9)
+    rng = np.random.default_rng(18)
+    M = np.tril(rng.standard_normal((30, 3, 4))).astype(complex)
+    res = fr.mussv(M, [[-2, 0], [2, 1]], np.logspace(-1, 1, 30))
+    assert np.all(np.isfinite(res.upper)) and np.all(res.lower <= res.upper)
+    assert np.all(res.upper <= np.linalg.norm(M, 2, axis=(1, 2)) * (1 + 1e-9))
+
+
 def test_pure_real_on_complex_matrix_brute_force():
     """Two real scalars on a complex 2x2 matrix: det(I - M Delta) = 0 needs delta_2(delta_1)
     real, which happens at isolated points; the upper bound must cover the brute-force mu."""

@@ -48,6 +48,7 @@ log = logging.getLogger(__name__)
 
 _CHUNK = 256     # frequencies per batch (bounds the memory of the Newton kernel)
 _STRIDE = 4      # grid warm start: every _STRIDE-th frequency is solved first
+_DECOUPLED = 1e-100  # a block scaled below this of the largest one is decoupled (_per_block)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -354,8 +355,31 @@ def _polar_positive(D):
     return (V * sv[..., None, :]) @ Vh
 
 
+def _finite_scalings(structure, d, g, out):
+    """Per-block scalings with identity scalings (D = I, G = 0: the bound sigma_max(M)) where
+    those of a point are not finite; such points are marked unconverged."""
+    bad = np.zeros(d[0].shape[0], bool)
+    for x in list(d) + [x for x in g if x is not None]:
+        bad |= ~np.all(np.isfinite(x.reshape(x.shape[0], -1)), axis=1)
+    if not bad.any():
+        return d, g
+    d = [x.copy() for x in d]
+    g = [None if x is None else x.copy() for x in g]
+    for b, x in zip(structure, d):
+        x[bad] = 1.0 if b.kind == "full" else np.eye(b.rows)
+    for x in g:
+        if x is not None:
+            x[bad] = 0.0
+    out["converged"][bad] = False
+    out["gap"][bad] = np.inf
+    return d, g
+
+
 def _per_block(structure, layout, Dl, Dr, Gh):
-    """Per-block (d, g) from dense internal scalings, normalised on the last block."""
+    """Per-block (d, g) from dense internal scalings, normalised on the last block; where the
+    last block's scale is below ``_DECOUPLED`` of the largest one (the optimal scaling of a
+    block-triangular M decouples blocks: ratios of 1e-190 were seen), on the largest one, so
+    that neither d nor g (scaled by the square) overflows."""
     d, g = [], []
     for b, zs, ws in zip(structure, layout.zsl, layout.wsl):
         if b.kind == "full":
@@ -364,8 +388,9 @@ def _per_block(structure, layout, Dl, Dr, Gh):
             Dk = Dl[:, zs, zs]
             d.append(_polar_positive(Dk))
         g.append(None if b.kind != "real" else Gh[:, ws, zs])
-    last = structure[-1]
-    c = d[-1] if last.kind == "full" else np.abs(np.linalg.det(d[-1])) ** (1.0 / last.rows)
+    scale = np.stack([x if b.kind == "full" else np.abs(np.linalg.det(x)) ** (1.0 / b.rows)
+                      for b, x in zip(structure, d)])
+    c = np.where(scale[-1] >= _DECOUPLED * scale.max(axis=0), scale[-1], scale.max(axis=0))
     d = [x / (c if x.ndim == 1 else c[:, None, None]) for x in d]
     g = [None if x is None else 0.5 * (x + x.conj().swapaxes(1, 2)) / c[:, None, None] ** 2
          for x in g]
@@ -554,6 +579,7 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
         out = _solve(layout, A, start, float(tol), int(max_iter), lower, levels)
     d, g = _per_block(structure, layout, out["Dl"], out["Dr"], out["Gh"])
     sq = (lambda a: a[0]) if single else (lambda a: a)
+    d, g = _finite_scalings(structure, d, g, out)
     scal = MuScalings(structure, tuple(sq(x) for x in d),
                       tuple(None if x is None else sq(x) for x in g))
     # the reported bound is what the returned certificate certifies, evaluated the same way
