@@ -272,6 +272,28 @@ def test_single_block_bound_of_each_kind(blk, dominant):
     assert np.linalg.norm(D, 2) * lower[0] == pytest.approx(1.0, rel=1e-9)
 
 
+@pytest.mark.filterwarnings("ignore::flexrobust.NumericalWarning")      # loose upper bounds
+@pytest.mark.parametrize("M, blk, mu", [
+    # a defective real eigenvalue 1 (Jordan block) of the repeated real block's part: its
+    # computed pair 1 +- 1e-8 j failed a test on the imaginary part
+    ([[2.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [2.0, 0.5, 0.1]], [[-2, 0], [1, 1]], 1.0),
+    # the same, where the kernel's scalings diverged (they certified 1908, no scaling 2.76)
+    ([[2.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 1.0, 0.3]], [[-2, 0], [1, 1]], 1.0),
+    # a repeated real scalar over eigenvalues 0.5 and 1 +- 2j: G ~ 1e13 hides the complex
+    # pair, and the certificate evaluated 0.6 % below mu
+    ([[0.5, 0.0, 0.0], [1.0, 1.0, -2.0], [0.0, 2.0, 1.0]], [[-3, 0]], 0.5),
+])
+def test_hard_real_blocks_keep_valid_bounds(M, blk, mu):
+    """lower <= mu <= upper where the scaling kernels fail: the one-block bound finds mu, and
+    scalings that certify less than it (or more than no scaling) are replaced by D = I."""
+    M = np.array(M, complex)
+    res = fr.mussv(M, blk)
+    assert res.lower == pytest.approx(mu, rel=1e-9)
+    assert mu * (1 - 1e-12) <= res.upper <= np.linalg.norm(M, 2) * (1 + 1e-12)
+    check_perturbation(M, res)
+    assert res.scalings.residual(M, res.upper) <= 1e-9
+
+
 @pytest.mark.filterwarnings("ignore::flexrobust.NumericalWarning")      # loose at one point
 def test_triangular_real_stacks_on_a_grid_keep_finite_valid_bounds():
     """Real lower-triangular matrices decouple the blocks: the optimal scaling drives one

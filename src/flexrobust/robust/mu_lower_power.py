@@ -229,6 +229,17 @@ def _phase_repair(N, cx, upper):
     return best_x, _phase(1.0 / np.where(mu == 0, 1.0, mu)), found
 
 
+def _is_eigenvalue(M, lam):
+    """Whether the real numbers ``lam`` (..., r) are eigenvalues of the matrices ``M``
+    (..., r, r) up to round-off: ``sigma_min(lam I - M) <= 1e-9 |lam|``. Judged on the matrix
+    rather than on the imaginary part of the computed eigenvalue, which a defective real
+    eigenvalue (a Jordan block) carries at the level sqrt(eps) |lam|."""
+    r = M.shape[-1]
+    shifted = lam[..., :, None, None] * np.eye(r) - M[..., None, :, :]
+    smin = np.linalg.svd(shifted, compute_uv=False)[..., -1]
+    return smin <= 1e-9 * np.maximum(np.abs(lam), _TINY)
+
+
 def _single_block_bound(layout: MuLayout, A):
     """``mu(M) >= mu_k(M_kk)`` for each block ``k`` alone (the others zero), with
     ``M_kk = M[zrows_k, wcols_k]``: ``sigma_max`` of a full block's part (``Delta_k = v u^H /
@@ -251,8 +262,8 @@ def _single_block_bound(layout: MuLayout, A):
         else:
             ev = np.linalg.eigvals(Mkk)
             if g.kind == "real":
-                isreal = np.abs(ev.imag) <= 1e-9 * np.maximum(np.abs(ev), _TINY)
-                score, ev = np.where(isreal, np.abs(ev.real), 0.0), ev.real.astype(complex)
+                ev = ev.real.astype(complex)
+                score = np.where(_is_eigenvalue(Mkk, ev.real), np.abs(ev.real), 0.0)
             else:
                 score = np.abs(ev)
             pick = np.argmax(score, axis=-1)[..., None]
@@ -298,7 +309,10 @@ def power_lower_bound(layout: MuLayout, A: np.ndarray, b0: np.ndarray, upper: np
     found &= scale > 0
     lower = np.where(found, 1.0 / np.where(found, scale, 1.0), 0.0)
     delta[~found] = np.nan
-    loose = np.flatnonzero(lower < upper * (1.0 - _TIGHT))
+    # with real blocks everywhere: there the kernel's own bound, which ``upper`` is, can lie
+    # below mu where its scalings diverge (seen: 0.3 for mu = 1; the certificate recomputed
+    # from the scalings is valid), and the one-block bound is cheap
+    loose = np.flatnonzero((lower < upper * (1.0 - _TIGHT)) | has_real)
     if loose.size:
         single, single_delta = _single_block_bound(layout, A[loose])
         better = single > lower[loose]

@@ -355,14 +355,40 @@ def _polar_positive(D):
     return (V * sv[..., None, :]) @ Vh
 
 
-def _finite_scalings(structure, d, g, out):
-    """Per-block scalings with identity scalings (D = I, G = 0: the bound sigma_max(M)) where
-    those of a point are not finite; such points are marked unconverged."""
-    bad = np.zeros(d[0].shape[0], bool)
+def _certified(structure, A, d, g, out):
+    """The per-block scalings to return and ``out["upper"]``, the bound they certify,
+    evaluated as :meth:`MuScalings.residual` checks it. Identity scalings (D = I, G = 0: the
+    bound sigma_max(M)) replace those of a point that are not finite, or that certify less
+    than a lower bound found there (the certificate failed numerically: scalings driven to
+    G ~ 1e13 to hide the complex eigenvalues of a repeated real block put it 0.6 % below mu),
+    or that did not converge and certify more than sigma_max(M) (1908 against 2.5 was seen);
+    such points are marked unconverged."""
+    bad = np.zeros(A.shape[0], bool)
     for x in list(d) + [x for x in g if x is not None]:
         bad |= ~np.all(np.isfinite(x.reshape(x.shape[0], -1)), axis=1)
-    if not bad.any():
-        return d, g
+    for attempt in range(2):
+        if bad.any():
+            d, g = _identity_at(bad, structure, d, g, out)
+        elif attempt:
+            break
+        out["upper"] = np.sqrt(np.maximum(
+            MuScalings(structure, tuple(d), tuple(g))._lambda_max(A), 0.0))
+        bad = out["lower"] > out["upper"] * (1.0 + 1e-8)
+    # where the scalings did not converge they may certify less than no scaling at all
+    loose = np.flatnonzero(~out["converged"])
+    if loose.size:
+        plain = np.linalg.norm(A[loose], 2, axis=(1, 2))
+        worse = np.zeros(A.shape[0], bool)
+        worse[loose[plain < out["upper"][loose]]] = True
+        if worse.any():
+            d, g = _identity_at(worse, structure, d, g, out)
+            out["upper"][worse] = np.linalg.norm(A[worse], 2, axis=(1, 2))
+    return d, g
+
+
+def _identity_at(bad, structure, d, g, out):
+    """Copies of the per-block scalings with D = I, G = 0 at the points ``bad``, which are
+    marked unconverged."""
     d = [x.copy() for x in d]
     g = [None if x is None else x.copy() for x in g]
     for b, x in zip(structure, d):
@@ -422,11 +448,7 @@ def _solve(layout, A, start, tol, max_iter, want_lower, target=None):
         log.debug("mussv: %d frequencies in %d Newton iterations", A[sl].shape[0], ub.iterations)
         if want_lower:
             lb = power_lower_bound(layout, ub.X, ub.v_top, ub.upper)
-            if np.any(lb.lower > ub.upper * (1.0 + 1e-8)):
-                warnings.warn("mussv: a lower bound exceeds the upper bound beyond round-off; "
-                              "the matrix is probably badly scaled - check the result",
-                              NumericalWarning, stacklevel=4)
-            lower, delta = np.minimum(lb.lower, ub.upper), lb.delta   # round-off at exactness
+            lower, delta = lb.lower, lb.delta    # checked against the certified bound (mussv)
         else:
             lower = np.zeros(ub.upper.size)
             delta = np.full((ub.upper.size, layout.m, layout.n), np.nan, complex)
@@ -578,14 +600,11 @@ def mussv(M, blocks, omega=None, *, tol: float = 1e-4, max_iter: int = 100, lowe
     else:
         out = _solve(layout, A, start, float(tol), int(max_iter), lower, levels)
     d, g = _per_block(structure, layout, out["Dl"], out["Dr"], out["Gh"])
+    d, g = _certified(structure, A, d, g, out)
     sq = (lambda a: a[0]) if single else (lambda a: a)
-    d, g = _finite_scalings(structure, d, g, out)
     scal = MuScalings(structure, tuple(sq(x) for x in d),
                       tuple(None if x is None else sq(x) for x in g))
-    # the reported bound is what the returned certificate certifies, evaluated the same way
-    out["upper"] = np.sqrt(np.maximum(MuScalings(structure, tuple(d), tuple(g))._lambda_max(A),
-                                      0.0))
-    out["lower"] = np.minimum(out["lower"], out["upper"])
+    out["lower"] = np.minimum(out["lower"], out["upper"])      # round-off at exactness
     conv, gap = _bounds_met(out, tol)
     if not conv.all():
         warnings.warn(f"mussv: the upper bound did not reach tol={tol:g} at {int((~conv).sum())}"
