@@ -294,6 +294,45 @@ def test_hard_real_blocks_keep_valid_bounds(M, blk, mu):
     assert res.scalings.residual(M, res.upper) <= 1e-9
 
 
+@pytest.mark.filterwarnings("ignore::flexrobust.NumericalWarning")      # loose upper bounds
+@pytest.mark.parametrize("M, blk, mu", [
+    # exact data: the mixed lower bound's bracket hit 1/lambda of the real part exactly
+    # (a singular solve raised)
+    (np.eye(2), [[-1, 0], [1, 0]], 1.0),
+    (np.stack([np.eye(2)] * 10), [[-1, 0], [1, 1]], 1.0),
+    ([[-1.0, -1.0], [0.0, 0.0]], [[-1, 0], [1, 1]], 1.0),
+    # a complex M with an exactly real eigenvalue under a repeated real scalar: the
+    # analytic-centre dual W lost definiteness to round-off (a Cholesky raised)
+    ([[-0.48 - 0.35j, 0.66 + 0.14j], [0.0, -0.91]], [[-2, 0]], 0.91),
+])
+def test_exact_data_gives_bounds_not_exceptions(M, blk, mu):
+    M = np.array(M, complex)
+    omega = np.arange(1.0, M.shape[0] + 1.0) if M.ndim == 3 else None
+    res = fr.mussv(M, blk, omega)
+    np.testing.assert_allclose(res.lower, mu, rtol=1e-9)
+    assert np.all(res.upper >= mu * (1 - 1e-9)) and np.all(res.upper <= mu * (1 + 1e-3))
+
+
+def test_tiny_vectors_of_the_power_iteration_do_not_blow_up():
+    """Coupling of 1e5 on a block lower-triangular M (mu = |m_00| = 12.01): vectors with
+    entries below 1e-154 had a computed norm of 0, and the power bound came out at 3e135,
+    above the upper bound, which the result then had to give up."""
+    M = np.zeros((5, 7), complex)
+    M[0, 0] = -0.5 - 12j
+    M[1, :3] = [-1.3e5, -1.6j, -0.65]
+    M[2, 2:4] = [0.66, 0.88 + 2.4j]
+    M[3, 1] = 0.54
+    M[4, [1, 3, 4, 5]] = [-3.1e5j, -2.4e5 + 1.9e5j, -0.025, -0.011j]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fr.NumericalWarning)
+        res = fr.mussv(M, [[1, 0], [3, 0], [3, 1]])
+    mu = max(abs(M[0, 0]), np.abs(np.linalg.eigvals(M[1:4, 1:4])).max(),
+             np.linalg.norm(M[4:, 4:], 2))
+    assert res.lower == pytest.approx(mu, rel=1e-9)
+    assert mu <= res.upper < 2.0 * mu
+    check_perturbation(M, res)
+
+
 @pytest.mark.filterwarnings("ignore::flexrobust.NumericalWarning")      # loose at one point
 def test_triangular_real_stacks_on_a_grid_keep_finite_valid_bounds():
     """Real lower-triangular matrices decouple the blocks: the optimal scaling drives one

@@ -70,7 +70,12 @@ class PowerLowerBound:
 
 
 def _norms(x):
-    return np.sqrt((x.real ** 2 + x.imag ** 2).sum(axis=-1))
+    """Euclidean norms along the last axis, scaled so that entries below 1e-154 do not
+    underflow when squared (a vector of such entries had norm 0, and dividing by the floor
+    ``_TINY`` turned it into one of norm 1e135)."""
+    scale = np.abs(x).max(axis=-1)
+    y = x / np.where(scale > 0, scale, 1.0)[..., None]
+    return scale * np.sqrt((y.real ** 2 + y.imag ** 2).sum(axis=-1))
 
 
 def _phase(ip):
@@ -184,8 +189,15 @@ def _rho_s(N, cx, alpha):
     """Largest-modulus eigenvalue of alpha S(alpha), S = E_C^T (I - alpha N_R)^-1 N E_C."""
     NR = N.copy()
     NR[:, :, cx] = 0.0
-    lhs = np.eye(N.shape[1]) - alpha[:, None, None] * NR
-    S = np.linalg.solve(lhs, N[:, :, cx])[:, cx, :] * alpha[:, None, None]
+    for _ in range(3):
+        try:
+            S = np.linalg.solve(np.eye(N.shape[1]) - alpha[:, None, None] * NR, N[:, :, cx])
+            break
+        except np.linalg.LinAlgError:
+            # alpha exactly at an eigenvalue of the real part (exact data, e.g. M = I): just
+            # past it, S is finite and large, as the bracket search expects
+            alpha = alpha * (1.0 + 1e-12)
+    S = S[:, cx, :] * alpha[:, None, None]
     ev = np.linalg.eigvals(S)
     i = np.argmax(np.abs(ev), axis=1)
     mu = ev[np.arange(ev.shape[0]), i]

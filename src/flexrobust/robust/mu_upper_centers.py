@@ -278,9 +278,14 @@ def _lower_estimates(layout: MuLayout, loc: _Local, bar: _Barrier, level, wref):
             drop = ((c[:, None] * np.trace(Rk, axis1=2, axis2=3).real - loc.mu[:, None])
                     / np.trace(Wk, axis1=2, axis2=3).real)
         else:
-            L = np.linalg.inv(np.linalg.cholesky(Wk))
+            # W is positive definite in theory; where round-off made it not, no estimate
+            ew = np.linalg.eigvalsh(Wk)
+            definite = ew[..., 0] > 1e-13 * np.abs(ew[..., -1])
+            L = np.linalg.inv(np.linalg.cholesky(np.where(definite[..., None, None], Wk,
+                                                          np.eye(g.rows))))
             drop = np.linalg.eigvalsh(c[:, None, None, None] * (L @ Rk @ herm(L))
                                       - loc.mu[:, None, None, None] * (L @ herm(L)))[..., -1]
+            drop = np.where(definite, drop, np.inf)
         out = np.minimum(out, level - np.maximum(drop, 0.0).max(axis=1))
     return out, level - (layout.m + bar.q) * loc.mu
 

@@ -373,7 +373,7 @@ def _certified(structure, A, d, g, out):
             break
         out["upper"] = np.sqrt(np.maximum(
             MuScalings(structure, tuple(d), tuple(g))._lambda_max(A), 0.0))
-        bad = out["lower"] > out["upper"] * (1.0 + 1e-8)
+        bad = _verified_above(A, out)
     # where the scalings did not converge they may certify less than no scaling at all
     loose = np.flatnonzero(~out["converged"])
     if loose.size:
@@ -384,6 +384,27 @@ def _certified(structure, A, d, g, out):
             d, g = _identity_at(worse, structure, d, g, out)
             out["upper"][worse] = np.linalg.norm(A[worse], 2, axis=(1, 2))
     return d, g
+
+
+def _verified_above(A, out):
+    """Points whose lower bound exceeds the upper bound beyond round-off with a perturbation
+    that checks out (``sigma_min(I - M delta) <= 1e-6``, ``||delta|| = 1 / lower``); a lower
+    bound there whose perturbation does not is dropped (set to 0), not believed."""
+    above = np.flatnonzero(out["lower"] > out["upper"] * (1.0 + 1e-8))
+    bad = np.zeros(A.shape[0], bool)
+    if above.size:
+        delta = out["delta"][above]
+        eye = np.eye(A.shape[1])
+        with np.errstate(invalid="ignore"):
+            ok = np.all(np.isfinite(delta), axis=(1, 2))
+            safe = np.where(ok[:, None, None], delta, 0.0)
+            smin = np.linalg.svd(eye - A[above] @ safe, compute_uv=False)[:, -1]
+            norm = np.linalg.norm(safe, 2, axis=(1, 2))
+        ok &= (smin <= 1e-6) & (np.abs(norm * out["lower"][above] - 1.0) <= 1e-6)
+        bad[above[ok]] = True
+        out["lower"][above[~ok]] = 0.0
+        out["delta"][above[~ok]] = np.nan
+    return bad
 
 
 def _identity_at(bad, structure, d, g, out):
