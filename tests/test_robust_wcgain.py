@@ -26,6 +26,23 @@ def test_additive_unmodelled_dynamics_closed_form():
     assert gain == pytest.approx(r.lower, rel=1e-6)
 
 
+def test_complex_and_real_parameters_where_slicot_cannot_give_the_zeros():
+    """The automatic grid of this loop's M once asked SLICOT (AB08ND) for its zeros, which
+    rejected its own workspace size and stopped wcgain; the grid now does without them. The
+    worst perturbation reproduces the lower bound, and no sampled plant beats the upper."""
+    a = fr.ureal("a", 4.8, range=(1.6, 8.0))
+    b = fr.ureal("b", 1.17, plusminus=0.5)
+    g = fr.ucomplex("g", 2.9, radius=0.84)
+    T = fr.feedback(g * 5 / (s**2 + a * s + b), 1)
+    r = fr.wcgain(T)
+    assert 0 < r.lower <= r.upper <= r.lower * 1.01
+    gain = np.abs(T.freqresp([r.critical_frequency], **r.worst_perturbation)).max()
+    assert gain == pytest.approx(r.lower, rel=1e-6)
+    w = np.logspace(-2, 3, 2000)
+    for values in T.sample_values(20, seed=1):
+        assert np.abs(T.freqresp(w, **values)).max() <= r.upper * (1 + 1e-9)
+
+
 def test_real_parameter_worst_case_at_dc():
     """1 / (s + k), k in [1, 2]: the worst gain is 1 at w = 0 with k = 1."""
     k = fr.ureal("k", 1.5, range=(1.0, 2.0))

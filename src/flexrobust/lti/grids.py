@@ -71,6 +71,19 @@ def _local_grid(wn: float, zeta: float) -> np.ndarray:
     return np.append(local, [wn, peak])
 
 
+def _zero_magnitudes(sys) -> np.ndarray:
+    """|transmission zeros| of a square system, which widen the grid's range like the poles;
+    none for a non-square system, or where SLICOT's zero computation fails (AB08ND was seen
+    to reject its own workspace size on the M of a wcgain problem): the poles still set the
+    range."""
+    if sys.ninputs != sys.noutputs:
+        return np.zeros(0)
+    try:
+        return np.abs(np.asarray(ct.zeros(sys), dtype=complex))
+    except (ValueError, np.linalg.LinAlgError):          # slycot's SlycotError is a ValueError
+        return np.zeros(0)
+
+
 def frequency_grid(systems=None, n_points: int = 300, wmin: float | None = None,
                    wmax: float | None = None, refine: bool = True) -> np.ndarray:
     """A frequency grid (rad/s) covering the dynamics of ``systems``.
@@ -111,8 +124,7 @@ def frequency_grid(systems=None, n_points: int = 300, wmin: float | None = None,
             scales.extend([om.min() * 100, om.max() / 10] if om.size else [])
             continue
         wn, zeta = natural_frequencies(sys)
-        z = np.asarray(ct.zeros(sys), dtype=complex) if sys.ninputs == sys.noutputs else []
-        mags = np.concatenate([wn, np.abs(z)]) if len(z) else wn
+        mags = np.concatenate([wn, _zero_magnitudes(sys)])
         scales.extend(mags[mags > 0])
         modes.extend(zip(wn, zeta))
     scales = np.asarray(scales, dtype=float)
