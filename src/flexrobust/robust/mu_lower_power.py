@@ -29,8 +29,8 @@ The iteration runs on the D-scaled matrix ``X = D_l M D_r^-1`` of the upper boun
 its top singular vector: X has the same mu, and since D commutes with Delta the perturbation
 found for X is also one for M (``D_r^-1 Delta D_l = Delta``).
 
-Where the power bound stays below the upper bound, it is compared with the bound of each block
-alone (:func:`_single_block_bound`, ``mu(M) >= mu_k(M_kk)``, the other blocks at zero), which
+Where the power bound stays below the upper bound, and everywhere when real blocks are present,
+it is compared with the bound of each block alone (:func:`_single_block_bound`, ``mu(M) >= mu_k(M_kk)``, the other blocks at zero), which
 finds the loops that close through one block: the mixed iteration can settle on the wrong sign
 of a real parameter when the coupled complex blocks carry no gain (seen at the
 infinite-frequency limit of a loop ``c * 2 / (m s^2 + 0.3 s + 1)``: power bound 0, mu 0.4).
@@ -189,14 +189,13 @@ def _rho_s(N, cx, alpha):
     """Largest-modulus eigenvalue of alpha S(alpha), S = E_C^T (I - alpha N_R)^-1 N E_C."""
     NR = N.copy()
     NR[:, :, cx] = 0.0
-    for _ in range(3):
-        try:
-            S = np.linalg.solve(np.eye(N.shape[1]) - alpha[:, None, None] * NR, N[:, :, cx])
-            break
-        except np.linalg.LinAlgError:
-            # alpha exactly at an eigenvalue of the real part (exact data, e.g. M = I): just
-            # past it, S is finite and large, as the bracket search expects
-            alpha = alpha * (1.0 + 1e-12)
+    try:
+        S = np.linalg.solve(np.eye(N.shape[1]) - alpha[:, None, None] * NR, N[:, :, cx])
+    except np.linalg.LinAlgError:
+        # alpha exactly at an eigenvalue of the real part (exact data, e.g. M = I): just
+        # past it, S is finite and large, as the bracket search expects
+        alpha = alpha * (1.0 + 1e-12)
+        S = np.linalg.solve(np.eye(N.shape[1]) - alpha[:, None, None] * NR, N[:, :, cx])
     S = S[:, cx, :] * alpha[:, None, None]
     ev = np.linalg.eigvals(S)
     i = np.argmax(np.abs(ev), axis=1)

@@ -366,23 +366,19 @@ def _certified(structure, A, d, g, out):
     bad = np.zeros(A.shape[0], bool)
     for x in list(d) + [x for x in g if x is not None]:
         bad |= ~np.all(np.isfinite(x.reshape(x.shape[0], -1)), axis=1)
-    for attempt in range(2):
-        if bad.any():
-            d, g = _identity_at(bad, structure, d, g, out)
-        elif attempt:
-            break
-        out["upper"] = np.sqrt(np.maximum(
-            MuScalings(structure, tuple(d), tuple(g))._lambda_max(A), 0.0))
-        bad = _verified_above(A, out)
-    # where the scalings did not converge they may certify less than no scaling at all
-    loose = np.flatnonzero(~out["converged"])
-    if loose.size:
-        plain = np.linalg.norm(A[loose], 2, axis=(1, 2))
-        worse = np.zeros(A.shape[0], bool)
-        worse[loose[plain < out["upper"][loose]]] = True
-        if worse.any():
-            d, g = _identity_at(worse, structure, d, g, out)
-            out["upper"][worse] = np.linalg.norm(A[worse], 2, axis=(1, 2))
+    loose = ~out["converged"]                       # before any point is marked unconverged
+    if bad.any():
+        d, g = _identity_at(bad, structure, d, g, out)
+    out["upper"] = np.sqrt(np.maximum(
+        MuScalings(structure, tuple(d), tuple(g))._lambda_max(A), 0.0))
+    # identity scalings certify sigma_max(M) (X = M, G = 0): set it where it is needed
+    replace = _verified_above(A, out)
+    idx = np.flatnonzero(replace | loose)
+    plain = np.linalg.norm(A[idx], 2, axis=(1, 2))
+    replace[idx] |= plain < out["upper"][idx]
+    if replace.any():
+        d, g = _identity_at(replace, structure, d, g, out)
+        out["upper"][idx[replace[idx]]] = plain[replace[idx]]
     return d, g
 
 
