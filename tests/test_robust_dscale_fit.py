@@ -54,6 +54,19 @@ def test_certified_level_is_mussvs_certificate(mixed_data):
     np.testing.assert_allclose(certified_level(Nw, structure, d, y), mu.upper, rtol=1e-6)
 
 
+def test_targets_at_a_level_above_the_whole_grid_keep_mussvs_scalings(mixed_data):
+    """A level far above mu on the whole grid (in D-K iteration: the closed loop's mu at
+    s = 0, outside the grid, sets it) leaves no relevant frequency to clean the scalings
+    from: mussv's D scalings are the targets, and they certify the grid's peak."""
+    structure, w, Nw, mu = mixed_data
+    level = 5.0 * mu.peak_upper
+    targets = scaling_targets(Nw, w, structure, mu, level)
+    d, _ = block_data(structure, mu.scalings)
+    for dk, target in zip(d[:-1], targets.d[:-1]):
+        np.testing.assert_allclose(target, dk / d[-1], rtol=1e-12)
+    assert np.all(targets.rho <= (1.0 + 1e-3) / 5.0)          # mussv: upper bounds to 1e-4
+
+
 def test_scaled_form_is_equivalent_at_the_threshold(mixed_data):
     """sigma_max((X - jY)(I + Y^2)^-1/2) <= 1 iff the certified level <= beta, and it equals
     1 exactly at beta = certified level (Young, Newlin & Doyle's scaled form)."""

@@ -334,9 +334,11 @@ def _clean(Nw, omega, structure, d, y, mu_upper, level):
     the log-log interpolation of ``d`` from the other frequencies and ``y = 0``, wherever
     that still certifies the level :func:`_cap`. There mussv's scalings are far
     from unique and often extreme (a real block switched off by a huge G and a D of 1e-9):
-    fitting them would spend the order on frequencies that do not matter."""
+    fitting them would spend the order on frequencies that do not matter. When no grid
+    frequency is relevant (the level is set outside the grid, by the D-step's mu at s = 0),
+    there is nothing to interpolate from and the scalings are kept."""
     rel = mu_upper >= _RELEVANT * level
-    if rel.all():
+    if rel.all() or not rel.any():
         return d, y
     lw = np.log(omega)
     smooth = [np.where(rel, dk, np.exp(np.interp(lw, lw[rel], np.log(dk[rel])))) for dk in d]
