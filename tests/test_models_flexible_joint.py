@@ -10,6 +10,7 @@ import pytest
 import flexrobust as fr
 from flexrobust.models import (FlexibleJointRobot, HarmonicDriveParameters, LinearSpringDrive,
                                SerialChain)
+from flexrobust.models.serial_chain import cholesky_solve
 from flexrobust.sim import checks
 from flexrobust.sim.plant import Plant
 
@@ -61,6 +62,26 @@ def test_numba_chain_matches_pinocchio(n):
         np.testing.assert_allclose(chain.gravity_torque(q), g, atol=1e-12 * np.abs(g).max())
         np.testing.assert_allclose(chain.inverse_dynamics(q, v, a), tau,
                                    atol=1e-12 * np.abs(tau).max())
+
+
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_cholesky_solve_matches_numpy_and_rejects_indefinite_matrices(n):
+    """The Cholesky solve of the link accelerations agrees with LAPACK on random symmetric
+    positive definite matrices (condition up to 1e6) and reports indefinite, singular and NaN
+    matrices instead of returning a solution."""
+    for _ in range(20):
+        Q, _ = np.linalg.qr(RNG.normal(size=(n, n)))
+        M = Q @ np.diag(np.logspace(0, RNG.uniform(0, 6), n)) @ Q.T
+        b = RNG.normal(size=n)
+        x = np.empty(n)
+        assert cholesky_solve(M.copy(), b, x)
+        reference = np.linalg.solve(M, b)
+        assert np.abs(x - reference).max() <= 1e-9 * np.abs(reference).max()
+    x = np.empty(n)
+    for bad in (-np.eye(n), np.zeros((n, n)), np.full((n, n), np.nan)):
+        assert not cholesky_solve(bad, np.ones(n), x)
+    if n > 1:
+        assert not cholesky_solve(np.array([[1.0, 2.0], [2.0, 1.0]]), np.ones(2), np.empty(2))
 
 
 def test_chain_from_pinocchio_handles_any_revolute_axis():

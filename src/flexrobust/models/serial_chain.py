@@ -289,13 +289,13 @@ def chain_potential_energy(chain, g, q):
 @kernel()
 def cholesky_solve(M, b, x):
     """Solve ``M x = b`` for a symmetric positive definite ``M`` (overwritten by its Cholesky
-    factor). Returns False when ``M`` is not positive definite."""
+    factor). Returns False when ``M`` is not positive definite (or not finite)."""
     n = M.shape[0]
     for j in range(n):
         s = M[j, j]
         for k in range(j):
             s -= M[j, k] * M[j, k]
-        if s <= 0.0:
+        if not s > 0.0:
             return False
         d = np.sqrt(s)
         M[j, j] = d
