@@ -172,11 +172,15 @@ def _record_array(shape) -> np.ndarray:
     written once, sample by sample, where huge pages bring nothing, so large ones are private
     anonymous memory maps without that advice. Measured with the 256-member batch of
     ``bench/bench_fjr_sim.py`` (five records, 130 kB per sample): 305 us per sample with numpy's
-    allocation against 55 us, a quarter of that run's wall time."""
+    allocation against 55 us, a quarter of that run's wall time. The pages are populated when
+    mapped (``MAP_POPULATE``) rather than faulted in one by one by the first write to each:
+    for the same batch (RK3, 2 s, 254 MB of records) 0.10 s up front instead of 0.13 s of
+    faults inside the loop (cProfile, the loop's own time fell from 0.159 to 0.026 s)."""
     nbytes = 8 * math.prod(shape)
     if nbytes < _MAPPED_RECORD_BYTES or not hasattr(mmap, "MAP_ANONYMOUS"):
         return np.empty(shape)
-    buffer = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    buffer = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS
+                           | getattr(mmap, "MAP_POPULATE", 0))
     return np.frombuffer(buffer, dtype=float).reshape(shape)
 
 
