@@ -15,7 +15,9 @@ Printed, measured in this run:
    solution is not larger than ours; both over the same horizon; the ratio (target >= 20);
 3. batched runs: ``B`` parameter samples (drive stiffness, hysteresis and friction varied)
    advanced together, plant-seconds per wall-clock second (target >= 500), with the default
-   DOP853 integrator, with DOP853 and with RK4 at one step per sample, and their accuracy.
+   DOP853 integrator, with DOP853, RK4 and RK3 at one step per sample, and their accuracy
+   (over the first 0.1 s as above, and over 1 s: RK4's and RK3's early errors grow alike
+   through the sensitivity of stick-slip, to about 1e-4 rad).
 
 The reference solution is our integrator with a step four times smaller and a 1e-12 s
 event tolerance. Errors are the largest deviation of the link angles [rad] over the first
@@ -191,7 +193,8 @@ def batched_section(n_samples, horizon):
     rows = []
     for label, options in (("DOP853 (default step)", {}),
                            ("DOP853, one step per sample", {"max_step": DT}),
-                           ("RK4, one step per sample", {"method": "rk4", "max_step": DT})):
+                           ("RK4, one step per sample", {"method": "rk4", "max_step": DT}),
+                           ("RK3, one step per sample", {"method": "rk3", "max_step": DT})):
         batch = FlexibleJointRobot.stack([FlexibleJointRobot.from_urdf(
             URDF, joints=r.drives[0], **options) for r in robots])
         run(batch, 0.005, ref[:6], x0)
@@ -200,14 +203,16 @@ def batched_section(n_samples, horizon):
         exact = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0],
                                              max_step=robots[0].max_step / 4,
                                              event_tolerance=1e-12)
-        n_acc = int(round(0.1 / DT)) + 1
-        err = link_error(run(single, 0.1, ref[:n_acc], x0[0])[0],
-                         run(exact, 0.1, ref[:n_acc], x0[0])[0])
-        rows.append((label, n_samples * horizon / wall, wall, err))
+        errors = []
+        for span in (0.1, 1.0):
+            n_acc = int(round(span / DT)) + 1
+            errors.append(link_error(run(single, span, ref[:n_acc], x0[0])[0],
+                                     run(exact, span, ref[:n_acc], x0[0])[0]))
+        rows.append((label, n_samples * horizon / wall, wall, errors))
     print(f"3. batched, {n_samples} parameter samples x {horizon:g} s:")
-    for label, rate, wall, err in rows:
+    for label, rate, wall, (err, err_long) in rows:
         print(f"   {label:26s} {rate:8.0f} plant-s per wall-s ({wall:.2f} s wall), "
-              f"link-angle error over 0.1 s {err:.1e} rad")
+              f"link-angle error over 0.1 s {err:.1e} rad, over 1 s {err_long:.1e} rad")
     return rows
 
 

@@ -86,10 +86,11 @@ def _dense_error(method, h, theta=0.37):
     return np.abs(out - expm(Ac * theta * h) @ x).max()
 
 
-@pytest.mark.parametrize("method, local_order", [("dop853", 8), ("rk4", 4)])
+@pytest.mark.parametrize("method, local_order", [("dop853", 8), ("rk4", 4), ("rk3", 3)])
 def test_dense_output_has_the_stated_local_order(method, local_order):
     """Inside one step the dense output errs by O(h^(q+1)) against the exact flow of a damped
-    oscillator (q = 7 for the continuous extension of DOP853, 3 for that of RK4), so
+    oscillator (q = 7 for the continuous extension of DOP853, 3 for that of RK4, 2 for the
+    quadratic of RK3), so
     that an event state taken from it keeps the global order of the method."""
     e1, e2 = _dense_error(method, 0.4), _dense_error(method, 0.2)
     assert e2 < e1
@@ -97,7 +98,8 @@ def test_dense_output_has_the_stated_local_order(method, local_order):
 
 
 @pytest.mark.parametrize("method, order, step, bound", [("dop853", 8, 0.25, 1e-10),
-                                                       ("rk4", 4, 0.025, 5e-7)])
+                                                       ("rk4", 4, 0.025, 5e-7),
+                                                       ("rk3", 3, 0.025, 2e-5)])
 def test_continuous_events_located_on_the_dense_output_keep_the_order(method, order, step,
                                                                       bound):
     """Three velocity reversals at t = k pi (inside steps, between samples of 0.5): each is
@@ -174,7 +176,8 @@ def _exact_kicked(t):
     return np.array([r * np.cos(phase + s), -r * np.sin(phase + s)]), times
 
 
-@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.6), ("rk4", 4, 0.05)])
+@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.6), ("rk4", 4, 0.05),
+                                                 ("rk3", 3, 0.05)])
 def test_two_events_inside_one_step(method, order, step):
     """Both kicks fall inside one step, the second in the rest of it after the first: both
     are located on the dense outputs, and the error at t = 3 falls with the step at the
@@ -241,7 +244,8 @@ def _exact_relay(t):
         x, v, m, switches = 0.0, -r * np.sin(phase + s), -m, switches + 1
 
 
-@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.5), ("rk4", 4, 0.025)])
+@pytest.mark.parametrize("method, order, step", [("dop853", 8, 0.5), ("rk4", 4, 0.025),
+                                                 ("rk3", 3, 0.025)])
 def test_discontinuous_events_are_bracketed_and_keep_the_order(method, order, step):
     """The relay switches (kind 1) are bracketed to 1e-13 s by re-integration, so the error
     at t = 10 against the closed form falls with the step at the method's order."""

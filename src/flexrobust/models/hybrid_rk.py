@@ -16,15 +16,17 @@ compiled and cached once for all plants):
 
 Integration (``advance_batch``): each sub-step is one step of an explicit Runge-Kutta tableau
 (by default the 12-stage, 8th-order method of Dormand & Prince, DOP853, whose coefficients are
-taken from ``scipy.integrate._ivp.dop853_coefficients``; the classical RK4 is available as a
-cheaper, less accurate option). If a guard turns negative over the step, the first event is
-located:
+taken from ``scipy.integrate._ivp.dop853_coefficients``; the classical RK4 and Ralston's
+third-order method RK3 are available as cheaper, less accurate options for batches of many
+parameter samples, RK3 with three right-hand sides per step instead of four). If a guard turns
+negative over the step, the first event is located:
 
 - events of ``kind = 0`` change the right-hand side only through their reset (a hysteresis
   reversal: until the memory is updated the old branch continues smoothly), so the step
   across them is accurate, and so is its dense output: the event is the root of the guard
   along the dense output (DOP853's continuous extension of order 7 at the cost of four more
-  right-hand sides; RK4's of order 3 from its stages, at no cost), by regula falsi to 1e-13
+  right-hand sides; RK4's of order 3 and RK3's of order 2 from their stages, at no cost), by
+  regula falsi to 1e-13
   of the step, and the reset is applied to the state there, with no re-integration; an
   event state in error by O(h^(q+1)) (q the order of the dense output) at a bounded number
   of events per second keeps the global order of the method;
@@ -41,7 +43,8 @@ The reset is applied at a state just past the guard, so the guards of the new mo
 non-negative. Between events the tableau's order holds; the tests measure it.
 
 References: E. Hairer, S. P. Norsett, G. Wanner, *Solving Ordinary Differential Equations I*,
-2nd ed., Springer 1993, sec. II.5 (DOP853) and II.6 (event location); D. Karnopp, "Computer
+2nd ed., Springer 1993, sec. II.5 (DOP853) and II.6 (event location); A. Ralston, "Runge-Kutta
+methods with minimum error bounds", Math. Comp. 16 (1962) 431-437 (RK3); D. Karnopp, "Computer
 simulation of stick-slip friction in mechanical dynamic systems", J. Dyn. Syst. Meas. Control
 107 (1985) 100-103 (the stick band).
 """
@@ -95,6 +98,11 @@ TABLEAUX = {
             np.zeros((0, 4)),
             np.array([[1.0, 2.0, 2.0, 1.0], [5.0, -2.0, -2.0, -1.0],
                       [-4.0, 4.0, 4.0, -4.0]]) / 6.0),
+    # Ralston's third-order method; its dense output is the quadratic through x0 and x1 with
+    # the slope f(x0) (order 2)
+    "rk3": (np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.75, 0.0]]),
+            np.array([2.0, 3.0, 4.0]) / 9.0, np.array([0.0, 0.5, 0.75]), 3,
+            np.zeros((0, 3)), np.array([[2.0, 3.0, 4.0], [7.0, -3.0, -4.0]]) / 9.0),
 }
 
 # at most this many event iterations in one sub-step before the step is accepted as it is
@@ -102,8 +110,8 @@ MAX_EVENT_ITERATIONS = 1000
 
 
 def tableau(name: str):
-    """``(A, b, c, order, A_dense, Q)`` of a Runge-Kutta method by name (``"dop853"`` or
-    ``"rk4"``); the last two define its dense output (:func:`_dense_rows`)."""
+    """``(A, b, c, order, A_dense, Q)`` of a Runge-Kutta method by name (``"dop853"``,
+    ``"rk4"`` or ``"rk3"``); the last two define its dense output (:func:`_dense_rows`)."""
     if name not in TABLEAUX:
         raise InputError(f"unknown integration method {name!r}; choose one of "
                          f"{sorted(TABLEAUX)}")
@@ -160,8 +168,10 @@ def _dense_rows(rhs, x, u, p, h, nc, A_dense, Q, K, F, xs, w):
     whose first three rows are those of the cubic Hermite interpolant). RK4: no extra stage;
     its continuous extension of order 3, ``b_1 = t - 3t^2/2 + 2t^3/3``,
     ``b_2 = b_3 = t^2 - 2t^3/3``, ``b_4 = -t^2/2 + 2t^3/3`` in these rows; its O(h^4) error at
-    the few events per second keeps the method's global order 4. Returns the number of
-    rows."""
+    the few events per second keeps the method's global order 4. RK3: the quadratic through
+    ``x`` and ``x1`` with the slope ``f(x)``, ``b_i = t^2 b_i + t (1 - t) [i = 1]``, of order 2
+    (any stages: its conditions are ``sum b_i = 1``, ``sum b_i c_i = 1/2`` and ``c_1 = 0``);
+    its O(h^3) error keeps the global order 3. Returns the number of rows."""
     s = K.shape[0] - A_dense.shape[0]
     for m in range(nc, x.size):
         xs[m] = x[m]
@@ -442,7 +452,8 @@ class HybridPlant(Plant):
         trial step of their location is shorter than a quarter of it (events of kind 0 are
         located to 1e-13 of the step on its dense output).
     method : str
-        Runge-Kutta tableau, ``"dop853"`` (order 8, default) or ``"rk4"``.
+        Runge-Kutta tableau, ``"dop853"`` (order 8, default), ``"rk4"`` or ``"rk3"``
+        (Ralston's, three right-hand sides per step).
     """
 
     def __init__(self, kernels, params, *, n_continuous, guard_kinds, work_shape,
