@@ -190,6 +190,11 @@ def batched_section(n_samples, horizon):
         robots.append(FlexibleJointRobot.from_urdf(URDF, joints=hd))
     ref = reference_signal(t, robots[0])
     x0 = np.stack([r.equilibrium(ref[0, :3])[0] for r in robots])
+    # accuracy of the first member over 1 s and over its first 0.1 s, against one reference
+    n_long, n_short = int(round(1.0 / DT)) + 1, int(round(0.1 / DT)) + 1
+    exact = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0],
+                                         max_step=robots[0].max_step / 4, event_tolerance=1e-12)
+    truth = run(exact, 1.0, ref[:n_long], x0[0])[0]
     rows = []
     for label, options in (("DOP853 (default step)", {}),
                            ("DOP853, one step per sample", {"max_step": DT}),
@@ -200,14 +205,8 @@ def batched_section(n_samples, horizon):
         run(batch, 0.005, ref[:6], x0)
         res, wall = best_run(batch, horizon, ref, x0, repeats=2)
         single = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0], **options)
-        exact = FlexibleJointRobot.from_urdf(URDF, joints=robots[0].drives[0],
-                                             max_step=robots[0].max_step / 4,
-                                             event_tolerance=1e-12)
-        errors = []
-        for span in (0.1, 1.0):
-            n_acc = int(round(span / DT)) + 1
-            errors.append(link_error(run(single, span, ref[:n_acc], x0[0])[0],
-                                     run(exact, span, ref[:n_acc], x0[0])[0]))
+        ours = run(single, 1.0, ref[:n_long], x0[0])[0]
+        errors = (link_error(ours, truth, n_short), link_error(ours, truth))
         rows.append((label, n_samples * horizon / wall, wall, errors))
     print(f"3. batched, {n_samples} parameter samples x {horizon:g} s:")
     for label, rate, wall, (err, err_long) in rows:

@@ -90,8 +90,8 @@ def _dense_error(method, h, theta=0.37):
 def test_dense_output_has_the_stated_local_order(method, local_order):
     """Inside one step the dense output errs by O(h^(q+1)) against the exact flow of a damped
     oscillator (q = 7 for the continuous extension of DOP853, 3 for that of RK4, 2 for the
-    quadratic of RK3), so
-    that an event state taken from it keeps the global order of the method."""
+    quadratic of RK3), so that an event state taken from it keeps the global order of the
+    method."""
     e1, e2 = _dense_error(method, 0.4), _dense_error(method, 0.2)
     assert e2 < e1
     assert np.log2(e1 / e2) > local_order - 0.5

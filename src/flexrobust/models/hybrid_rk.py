@@ -26,10 +26,9 @@ negative over the step, the first event is located:
   across them is accurate, and so is its dense output: the event is the root of the guard
   along the dense output (DOP853's continuous extension of order 7 at the cost of four more
   right-hand sides; RK4's of order 3 and RK3's of order 2 from their stages, at no cost), by
-  regula falsi to 1e-13
-  of the step, and the reset is applied to the state there, with no re-integration; an
-  event state in error by O(h^(q+1)) (q the order of the dense output) at a bounded number
-  of events per second keeps the global order of the method;
+  regula falsi to 1e-13 of the step, and the reset is applied to the state there, with no
+  re-integration; an event state in error by O(h^(q+1)) (q the order of the dense output) at
+  a bounded number of events per second keeps the global order of the method;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
@@ -169,9 +168,9 @@ def _dense_rows(rhs, x, u, p, h, nc, A_dense, Q, K, F, xs, w):
     its continuous extension of order 3, ``b_1 = t - 3t^2/2 + 2t^3/3``,
     ``b_2 = b_3 = t^2 - 2t^3/3``, ``b_4 = -t^2/2 + 2t^3/3`` in these rows; its O(h^4) error at
     the few events per second keeps the method's global order 4. RK3: the quadratic through
-    ``x`` and ``x1`` with the slope ``f(x)``, ``b_i = t^2 b_i + t (1 - t) [i = 1]``, of order 2
-    (any stages: its conditions are ``sum b_i = 1``, ``sum b_i c_i = 1/2`` and ``c_1 = 0``);
-    its O(h^3) error keeps the global order 3. Returns the number of rows."""
+    ``x`` and ``x1`` with the slope ``f(x)``, ``b_i(t) = t^2 b_i + t (1 - t) [i = 1]``, of
+    order 2 (any stages: its conditions are ``sum b_i = 1``, ``sum b_i c_i = 1/2`` and
+    ``c_1 = 0``); its O(h^3) error keeps the global order 3. Returns the number of rows."""
     s = K.shape[0] - A_dense.shape[0]
     for m in range(nc, x.size):
         xs[m] = x[m]
