@@ -17,7 +17,8 @@ Printed, measured in this run:
    advanced together, plant-seconds per wall-clock second (target >= 500), with the default
    DOP853 integrator, with DOP853, RK4 and RK3 at one step per sample, and their accuracy
    (over the first 0.1 s as above, and over 1 s: RK4's and RK3's early errors grow alike
-   through the sensitivity of stick-slip, to about 1e-4 rad).
+   through the sensitivity of stick-slip, to about 1e-4 rad). RK3 lets its steps across
+   hysteresis reversals stand (events of kind 2 in :mod:`flexrobust.models.hybrid_rk`).
 
 The reference solution is our integrator with a step four times smaller and a 1e-12 s
 event tolerance. Errors are the largest deviation of the link angles [rad] over the first

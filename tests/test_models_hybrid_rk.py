@@ -262,3 +262,165 @@ def test_discontinuous_events_are_bracketed_and_keep_the_order(method, order, st
         assert switches == n_switches
         errors.append(np.abs(x[:2] - exact).max())
     assert np.log2(errors[0] / errors[1]) > order - 1.0
+
+
+STIFFNESS = (1.0, 2.25)     # loading (s = +1) and unloading (s = -1) stiffness of the branch
+
+
+@nb.njit(hr.RHS_SIG)
+def _branch_rhs(x, u, p, dx, w):
+    # x'' = -F, F = F* + k_s (x - x*): a spring whose branch starts at the reversal point
+    # (x*, F*) = (x[2], x[3]) with the stiffness of its direction s = x[4]; w counts the calls
+    k = STIFFNESS[0] if x[4] > 0.0 else STIFFNESS[1]
+    dx[0] = x[1]
+    dx[1] = -(x[3] + k * (x[0] - x[2]))
+    dx[2] = dx[3] = dx[4] = 0.0
+    w[0, 0] += 1.0
+
+
+@nb.njit(hr.GUARD_SIG)
+def _branch_guard(x0, x, u, p, g, w):
+    g[0] = x[4] * x[1]                       # >= 0 while moving in the direction s
+
+
+@nb.njit(hr.JUMP_SIG)
+def _branch_jump(x, k, u, p, w):
+    # the new branch starts where the old one is: the force is continuous, its slope is not
+    force = x[3] + (STIFFNESS[0] if x[4] > 0.0 else STIFFNESS[1]) * (x[0] - x[2])
+    x[2], x[3], x[4] = x[0], force, -x[4]
+
+
+class _BranchOscillator(_OneGuardPlant):
+    """A mass on a spring with a hysteresis-like memory: at every velocity reversal a new
+    branch of the other stiffness starts at the reversal point. The force is continuous there
+    and the velocity zero, so the new right-hand side differs from the old one by
+    O((t - t_e)^2) (an event of kind 2, like the harmonic drive's load reversal)."""
+
+    state_names = ("x", "v", "x_rev", "f_rev", "s")
+    KERNELS = hr.make_kernels(_branch_rhs, _branch_guard, _branch_jump)
+    KIND = 2
+    TTOL = 1e-10
+
+
+START = np.array([-1.0, 0.0, -1.0, -1.0, 1.0])      # at rest at -1, pulled towards +
+
+
+def _exact_branch(t):
+    """Closed form of :class:`_BranchOscillator` from START: each half swing of direction s
+    is half a period pi / sqrt(k_s) about the centre x* - F*/k_s and ends at x* - 2 F*/k_s
+    with the force -F*; returns ``(x, v)`` at ``t`` and the number of reversals before."""
+    x_rev, f_rev, s, now, reversals = -1.0, -1.0, 0, 0.0, 0
+    while True:
+        k = STIFFNESS[s]
+        omega, centre = np.sqrt(k), x_rev - f_rev / k
+        if now + np.pi / omega >= t:
+            tau = t - now
+            return np.array([centre + (x_rev - centre) * np.cos(omega * tau),
+                             -(x_rev - centre) * omega * np.sin(omega * tau)]), reversals
+        now += np.pi / omega
+        x_rev, f_rev, s, reversals = 2.0 * centre - x_rev, -f_rev, 1 - s, reversals + 1
+
+
+def _run_branch(plant, t_final=10.0, dt=0.5):
+    x, reversals = START.copy(), 0
+    plant._work[0, 0] = 0.0
+    for _ in range(int(round(t_final / dt))):
+        s = x[-1]
+        x = plant.advance(x, np.zeros(1), dt)
+        reversals += x[-1] != s
+    return x, reversals, plant._work[0, 0]
+
+
+@pytest.mark.parametrize("method, order, step, bound", [("dop853", 8, 0.5, 1e-7),
+                                                       ("rk4", 4, 0.025, 1e-7),
+                                                       ("rk3", 3, 0.025, 2e-5)])
+def test_steps_across_events_of_kind_2_keep_the_order(method, order, step, bound):
+    """RK3 lets the steps across the reversals stand (no re-integration: three right-hand
+    sides per step, events included); the error at t = 10 against the closed form still
+    falls at its order 3. Higher orders re-integrate the rest of those steps and keep theirs."""
+    exact, n_reversals = _exact_branch(10.0)
+    assert n_reversals == 3                       # at pi, 5 pi / 3, 8 pi / 3
+    errors = []
+    for h in (step, step / 2):
+        plant = _BranchOscillator(h, method)
+        x, reversals, calls = _run_branch(plant)
+        assert reversals == n_reversals
+        steps = round(10.0 / h)
+        stages = hr.tableau(method)[1].size
+        if method == "rk3":
+            assert calls == stages * steps
+        else:
+            assert calls > stages * steps + n_reversals          # the rests of event steps
+        errors.append(np.abs(x[:2] - exact).max())
+    assert errors[0] < bound
+    assert np.log2(errors[0] / errors[1]) > order - 1.0
+
+
+def test_kind_2_crossing_is_as_accurate_as_re_integration():
+    """At RK3's order the step across a reversal errs no more than the re-integrated one:
+    the same oscillator with its reversals declared of kind 0 ends within a factor of two."""
+
+    class Reintegrated(_BranchOscillator):
+        KIND = 0
+
+    exact = _exact_branch(10.0)[0]
+    crossed = np.abs(_run_branch(_BranchOscillator(0.025, "rk3"))[0][:2] - exact).max()
+    reintegrated, _, calls = _run_branch(Reintegrated(0.025, "rk3"))
+    assert calls > 3 * 400
+    assert crossed < 2.0 * np.abs(reintegrated[:2] - exact).max()
+
+
+@nb.njit(hr.RHS_SIG)
+def _two_branch_rhs(x, u, p, dx, w):
+    # two independent copies of _branch_rhs: states (x, v) of copy j at 2j, 2j + 1, its memory
+    # (x*, F*, s) at 4 + 3j ...
+    for j in range(2):
+        m = 4 + 3 * j
+        k = STIFFNESS[0] if x[m + 2] > 0.0 else STIFFNESS[1]
+        dx[2 * j] = x[2 * j + 1]
+        dx[2 * j + 1] = -(x[m + 1] + k * (x[2 * j] - x[m]))
+        dx[m] = dx[m + 1] = dx[m + 2] = 0.0
+
+
+@nb.njit(hr.GUARD_SIG)
+def _two_branch_guard(x0, x, u, p, g, w):
+    for j in range(2):
+        g[j] = x[4 + 3 * j + 2] * x[2 * j + 1]
+
+
+@nb.njit(hr.JUMP_SIG)
+def _two_branch_jump(x, k, u, p, w):
+    m = 4 + 3 * k
+    force = x[m + 1] + (STIFFNESS[0] if x[m + 2] > 0.0 else STIFFNESS[1]) * (x[2 * k] - x[m])
+    x[m], x[m + 1], x[m + 2] = x[2 * k], force, -x[m + 2]
+
+
+class _TwoBranchOscillators(hr.HybridPlant):
+    """Two uncoupled copies of :class:`_BranchOscillator`, whose reversals fall into the same
+    steps when they start alike."""
+
+    state_names = ("x0", "v0", "x1", "v1", "x_rev0", "f_rev0", "s0", "x_rev1", "f_rev1", "s1")
+    input_names = ("u",)
+    output_names = ("x0", "x1")
+
+    def __init__(self, max_step):
+        super().__init__(hr.make_kernels(_two_branch_rhs, _two_branch_guard, _two_branch_jump),
+                         np.zeros(1), n_continuous=4, guard_kinds=(2, 2), work_shape=(1, 1),
+                         max_step=max_step, event_tolerance=1e-10, method="rk3")
+
+    def outputs(self, x, u):
+        return x[..., [0, 2]]
+
+
+def test_several_events_of_kind_2_in_one_step_are_reset_independently():
+    """Both copies reverse in the same steps (the second starts 1e-9 further out; a half
+    swing lasts pi / sqrt(k) at any amplitude): each reset keeps the other's memory, and each
+    copy ends as the single oscillator does (the second to its offset)."""
+    single = _run_branch(_BranchOscillator(0.025, "rk3"))[0]
+    x = np.r_[START[:2], START[:2], START[2:], START[2:]]
+    x[2] -= 1e-9
+    plant = _TwoBranchOscillators(0.025)
+    for _ in range(20):
+        x = plant.advance(x, np.zeros(1), 0.5)
+    np.testing.assert_allclose(x[[0, 1, 4, 5, 6]], single, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x[[2, 3, 7, 8, 9]], single, rtol=0, atol=1e-8)

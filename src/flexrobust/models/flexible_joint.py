@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import DimensionError, InputError, ModelError
 from ._jit import kernel
 from .harmonic_drive import (D_A1, D_A2, D_ASW, D_JM, D_KIND, D_KSW, D_N, D_RATIO,
-                             DRIVE_GUARDS, DRIVE_LEN, DRIVE_MEMORY, FREE, KIND_TORQUE,
+                             DRIVE_GUARD_KINDS, DRIVE_LEN, DRIVE_MEMORY, FREE, KIND_TORQUE,
                              MEMORY_NAMES, HarmonicDriveJoint, HarmonicDriveParameters,
                              drive_guards, drive_jacobian, drive_jump, drive_torques,
                              initial_memory, motor_acceleration, stiffness_energy)
@@ -263,7 +263,7 @@ class FlexibleJointRobot(HybridPlant):
         p = np.concatenate([[n, float(self.has_memory)], chain.packed().ravel(), chain.gravity,
                             np.concatenate([d.drive_block() for d in drives]), damping])
         super().__init__(_ROBOT_KERNELS, p, n_continuous=4 * n,
-                         guard_kinds=np.zeros(DRIVE_GUARDS * n, dtype=int),
+                         guard_kinds=np.repeat(DRIVE_GUARD_KINDS, n),
                          work_shape=(2 * n + 3, max(WORK_COLUMNS, n)),
                          max_step=1e-3 if max_step is None else max_step,
                          event_tolerance=event_tolerance, method=method)

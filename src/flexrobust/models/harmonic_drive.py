@@ -246,8 +246,11 @@ def drive_guards(blk, now, u, mem):
     hysteresis branch, (1) a sliding motor's velocity reaches zero or a stuck motor's load
     exceeds breakaway, (2) the supply-voltage limit becomes active or inactive. ``now`` is
     ``(q_l, q_m, dq_l, dq_m)``. Each mode's right-hand side continues smoothly past its guard
-    (all events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`). The torques (the
-    flex-spline curve) are evaluated only for a stuck motor, whose guard is its load."""
+    (events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`); the reversal is of kind 2: at
+    zero torsion rate the new branch leaves the reversal point with the old branch's torque
+    (000 eq. (2.7) at ``q = q*``), so the two branches differ by O((t - t_e)^2) after it. The
+    torques (the flex-spline curve) are evaluated only for a stuck motor, whose guard is its
+    load."""
     dq = (now[3] - blk[D_RATIO] * now[2]) / blk[D_N]
     g_rev = mem[2] * dq + REVERSAL_RATE_TOL if blk[D_BF] > 0.0 else 1.0
     g_fric = 1.0
@@ -269,8 +272,8 @@ def drive_guards(blk, now, u, mem):
     return g_rev, g_fric, g_amp
 
 
-#: the three guards of a drive are of kind 0 (see drive_guards)
-DRIVE_GUARDS = 3
+#: kinds (:mod:`~flexrobust.models.hybrid_rk`) of the three guards of a drive (drive_guards)
+DRIVE_GUARD_KINDS = (2, 0, 0)
 
 
 @kernel()
@@ -646,7 +649,7 @@ class HarmonicDriveJoint(HybridPlant):
         p[J_CS], p[J_JO] = sensor_damping, flange_inertia
         p[J_JL], p[J_BL] = link_inertia, link_damping
         super().__init__(_JOINT_KERNELS, p,
-                         n_continuous=2 * self._npos, guard_kinds=(0,) * DRIVE_GUARDS,
+                         n_continuous=2 * self._npos, guard_kinds=DRIVE_GUARD_KINDS,
                          work_shape=(1, 1),
                          max_step=self._default_step() if max_step is None else max_step,
                          event_tolerance=event_tolerance, method=method)

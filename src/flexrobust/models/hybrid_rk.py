@@ -21,14 +21,29 @@ third-order method RK3 are available as cheaper, less accurate options for batch
 parameter samples, RK3 with three right-hand sides per step instead of four). If a guard turns
 negative over the step, the first event is located:
 
-- events of ``kind = 0`` change the right-hand side only through their reset (a hysteresis
-  reversal: until the memory is updated the old branch continues smoothly), so the step
-  across them is accurate, and so is its dense output: the event is the root of the guard
-  along the dense output (DOP853's continuous extension of order 7 at the cost of four more
-  right-hand sides; RK4's of order 3 and RK3's of order 2 from their stages, at no cost), by
-  regula falsi to 1e-13 of the step, and the reset is applied to the state there, with no
-  re-integration; an event state in error by O(h^(q+1)) (q the order of the dense output) at
-  a bounded number of events per second keeps the global order of the method;
+- events of ``kind = 0`` change the right-hand side only through their reset (a sliding
+  wave generator reaching zero velocity: until the friction mode is reset, the old Coulomb
+  torque continues smoothly), so the step across them is accurate, and so is its dense
+  output: the event is the root of the guard along the dense output (DOP853's continuous
+  extension of order 7 at the cost of four more right-hand sides; RK4's of order 3 and RK3's
+  of order 2 from their stages, at no cost), by regula falsi to 1e-13 of the step, and the
+  reset is applied to the state there; the rest of the step is integrated in the new mode.
+  An event state in error by O(h^(q+1)) (q the order of the dense output) at a bounded
+  number of events per second keeps the global order of the method;
+- events of ``kind = 2`` are events of kind 0 whose reset changes memory states only, and
+  changes the right-hand side by O((t - t_e)^2) after the event time ``t_e``: the new mode's
+  right-hand side and its time derivative agree with the old one's at the event (a hysteresis
+  reversal: the guard is the torsion rate, the new branch leaves the reversal point with the
+  old branch's torque, so the two differ by O(slope jump x (q - q*)) = O((t - t_e)^2)). A
+  step integrated across such an event with the old mode is then off by O(h^3) in the rates;
+  at a bounded number of events per second that keeps a global order 3. So methods of order
+  at most ``CROSSING_MAX_ORDER`` (RK3) let the step stand and only reset the memory, taken at
+  the event's root on the dense output as for kind 0 (half the cost of an event step: no
+  re-integration of the rest of the step), when all events of the step are of kind 2; higher
+  orders and steps with other events treat them as kind 0. The memory such a reset writes must
+  be stationary at the event (the reversal point: the torsion rate is zero there), so that an
+  event time off by dt moves it by O(dt^2) only: these roots are bracketed to 1e-6 of the
+  step;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
@@ -106,6 +121,18 @@ TABLEAUX = {
 
 # at most this many event iterations in one sub-step before the step is accepted as it is
 MAX_EVENT_ITERATIONS = 1000
+#: events located on a dense output: bracket of the root, as a fraction of the step. A looser
+#: bracket, e.g. the event-time tolerance, saves a sixth of the guard evaluations of the bench
+#: batch but puts an error |delta f| * bracket into the state where a reset changes the
+#: right-hand side, which stops the convergence in the step
+ROOT_TOLERANCE = 1e-13
+#: the same for events of kind 2 in a step that stands: their reset does not change the
+#: right-hand side at first order, and the torsion rate is zero at a reversal, so an event
+#: time off by dt puts only O(dt^2) into the reversal point (1e-6 of a 1 ms step: 1e-18 rad
+#: at the bench's torsion accelerations of a few rad/s^2)
+CROSSING_ROOT_TOLERANCE = 1e-6
+#: methods of at most this order let steps across events of kind 2 stand (module docstring)
+CROSSING_MAX_ORDER = 3
 
 
 def tableau(name: str):
@@ -205,45 +232,48 @@ def _dense_state(x0, F, n_rows, theta, nc, out):
 
 
 @kernel()
+def _guard_fraction(guard, xstart, x0, F, n_rows, nc, u, p, k, glo, ghi, tol, gs, xs, w):
+    """Fraction ``theta`` in (0, 1] of an interval from ``x0`` at which guard ``k``, ``glo``
+    at its start and ``ghi < 0`` at its end, crosses zero along the dense output ``F``
+    (``n_rows`` rows, :func:`_dense_state`), by regula falsi with the Illinois modification
+    until the bracket is shorter than ``tol``; ``xstart`` is the start of the step (the
+    guards' reference). The guard is negative at the returned fraction."""
+    lo, hi = 0.0, 1.0
+    side = 0
+    for _ in range(40):
+        if glo - ghi <= 0.0 or hi - lo < tol:
+            break
+        th = hi - ghi * (hi - lo) / (ghi - glo)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        # at least 0.4 tol from either end: once the secant has converged to the root,
+        # the next trial lands on its other side and closes the bracket
+        th = min(max(th, lo + 0.4 * tol), hi - 0.4 * tol)
+        _dense_state(x0, F, n_rows, th, nc, xs)
+        guard(xstart, xs, u, p, gs, w)
+        if gs[k] < 0.0:
+            hi, ghi = th, gs[k]
+            if side == -1:
+                glo *= 0.5
+            side = -1
+        else:
+            lo, glo = th, gs[k]
+            if side == 1:
+                ghi *= 0.5
+            side = 1
+    return hi
+
+
+@kernel()
 def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
-    """Earliest fraction ``theta`` in (0, 1] of an interval from ``x0`` at which a violated
-    guard crosses zero along the dense output ``F`` (``n_rows`` rows, :func:`_dense_state`),
-    by regula falsi with the Illinois modification until the bracket is shorter than 1e-13;
-    ``g0``, ``g1`` are the guards at the ends, ``xstart`` the start of the step (the guards'
-    reference). The guard is negative at the returned fraction. (A looser bracket, e.g. the
-    event-time tolerance, saves a sixth of the guard evaluations of the bench batch but puts
-    an error |delta f| * bracket into the state where a reset changes the right-hand side,
-    which stops the convergence in the step.)"""
+    """Earliest fraction in (0, 1] of an interval from ``x0`` at which a violated guard
+    crosses zero (:func:`_guard_fraction` to ``ROOT_TOLERANCE``); ``g0``, ``g1`` are the
+    guards at the ends."""
     best = 1.0
     for k in range(g1.size):
-        if g1[k] >= 0.0:
-            continue
-        lo, hi = 0.0, 1.0
-        glo, ghi = g0[k], g1[k]
-        side = 0
-        for _ in range(40):
-            if glo - ghi <= 0.0 or hi - lo < 1e-13:
-                break
-            th = hi - ghi * (hi - lo) / (ghi - glo)
-            if not (lo < th < hi):
-                th = 0.5 * (lo + hi)
-            # at least 0.4e-13 from either end: once the secant has converged to the root,
-            # the next trial lands on its other side and closes the bracket
-            th = min(max(th, lo + 0.4e-13), hi - 0.4e-13)
-            _dense_state(x0, F, n_rows, th, nc, xs)
-            guard(xstart, xs, u, p, gs, w)
-            if gs[k] < 0.0:
-                hi, ghi = th, gs[k]
-                if side == -1:
-                    glo *= 0.5
-                side = -1
-            else:
-                lo, glo = th, gs[k]
-                if side == 1:
-                    ghi *= 0.5
-                side = 1
-        if hi < best:
-            best = hi
+        if g1[k] < 0.0:
+            best = min(best, _guard_fraction(guard, xstart, x0, F, n_rows, nc, u, p, k, g0[k],
+                                             g1[k], ROOT_TOLERANCE, gs, xs, w))
     return best
 
 
@@ -278,8 +308,7 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
     did not halve the bracket (as its far end integrated across the switch), until the bracket
     is shorter than ``ttol`` or a trial ends past a continuous event only. On return ``xb``
     holds the state at the end of the bracket (just past the event) and ``g1`` its guards;
-    returns ``(t_event, guard index)``."""
-    guard(x, x, u, p, gl, w)
+    returns ``(t_event, guard index)``. ``gl`` holds the guards at ``x`` on entry."""
     if _first_violated(g1, kind, 1) < 0:
         n_rows = _dense_rows(rhs, x, u, p, H, nc, A_dense, Q, K, F, xs, w)
         theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w)
@@ -327,18 +356,52 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
 
 
 @kernel()
-def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K, F, bufs, g, w):
+def _only_kind(g, kind, want_kind):
+    # True when every violated guard is of the given kind
+    for k in range(g.size):
+        if g[k] < 0.0 and kind[k] != want_kind:
+            return False
+    return True
+
+
+@kernel()
+def _reset_across(rhs, guard, jump, x, u, p, H, nc, A_dense, Q, K, F, xb, g1, gl, gs, xs, xe,
+                  w):
+    """Events of kind 2 only in the step ``x -> xb`` (length ``H``, guards ``g1``): the step
+    stands, and each event's reset is applied to its memory, taken at the event's own root
+    along the dense output. A reset of kind 2 changes memory states only (the continuous
+    state is ``xb``'s), and only those of its own event, so several events of one step are
+    reset independently of each other. ``gl`` holds the guards at ``x``."""
+    n_rows = _dense_rows(rhs, x, u, p, H, nc, A_dense, Q, K, F, xs, w)
+    for k in range(g1.size):
+        if g1[k] >= 0.0:
+            continue
+        theta = _guard_fraction(guard, x, x, F, n_rows, nc, u, p, k, gl[k], g1[k],
+                                CROSSING_ROOT_TOLERANCE, gs, xs, w)
+        _dense_state(x, F, n_rows, theta, nc, xe)
+        jump(xe, k, u, p, w)
+        for m in range(nc, x.size):
+            if xe[m] != x[m]:
+                xb[m] = xe[m]
+
+
+@kernel()
+def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, cross, K, F, bufs,
+             g, w):
     """Advance ``x`` in place by ``hs`` with event handling; returns False when the event
-    budget ran out (the sub-step is then completed without further events). ``K`` (stages of
-    the step and of its dense output, nx), ``F`` (rows of the dense output, nx), ``bufs``
-    (6, nx) and ``g`` (4, ng) are scratch."""
+    budget ran out (the sub-step is then completed without further events). With ``cross``,
+    a step whose events are all of kind 2 stands (:func:`_reset_across`); else they are
+    located like events of kind 0. ``K`` (stages of the step and of its dense output, nx),
+    ``F`` (rows of the dense output, nx), ``bufs`` (6, nx) and ``g`` (4, ng) are scratch."""
     xb, xl, fl, fh, xe, xs = bufs[0], bufs[1], bufs[2], bufs[3], bufs[4], bufs[5]
     g1, gl, ge, gs = g[0], g[1], g[2], g[3]
     # memory inconsistent with the motion at the start (e.g. a given initial state): reset now
-    guard(x, x, u, p, g1, w)
-    for k in range(g1.size):
-        if g1[k] < 0.0:
-            jump(x, k, u, p, w)
+    guard(x, x, u, p, gl, w)
+    if _first_violated(gl, kind, -1) >= 0:
+        for k in range(gl.size):
+            if gl[k] < 0.0:
+                jump(x, k, u, p, w)
+        guard(x, x, u, p, gl, w)
     rem = hs
     for _ in range(MAX_EVENT_ITERATIONS):
         if rem <= 0.0:
@@ -348,11 +411,18 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K,
         if _first_violated(g1, kind, -1) < 0:
             _copy(xb, x)
             return True
+        if cross and _only_kind(g1, kind, 2):
+            _reset_across(rhs, guard, jump, x, u, p, rem, nc, A_dense, Q, K, F, xb, g1, gl, gs,
+                          xs, xe, w)
+            _copy(xb, x)
+            return True
         tau, k = _locate(rhs, guard, x, u, p, rem, nc, kind, ttol, A, b, A_dense, Q, K, F, xb,
                          g1, xl, fl, fh, xe, xs, gl, ge, gs, w)
         _copy(xb, x)
         jump(x, k, u, p, w)
         rem -= tau
+        if rem > 0.0:
+            guard(x, x, u, p, gl, w)
     if rem > 0.0:
         _rk_step(rhs, x, u, p, rem, nc, A, b, K, xs, xb, w, False)
         _copy(xb, x)
@@ -361,12 +431,13 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K,
 
 @nb.njit(types.int64(RHS_TYPE, GUARD_TYPE, JUMP_TYPE, _mat, _mat, _mat, types.float64,
                      types.int64, types.int64, types.int64[::1], types.float64, _mat, _vec, _mat,
-                     _mat, _mat), cache=True)
-def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, W):
+                     _mat, types.boolean, _mat), cache=True)
+def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, cross,
+                  W):
     """Advance every row of ``X`` (B, nx) in place by ``h`` in ``n_sub`` equal sub-steps with
     the inputs ``U`` (B or 1, nu) held and parameters ``P`` (B or 1, np); ``A``, ``b``,
-    ``A_dense``, ``Q`` as in :func:`tableau`. Returns the number of sub-steps whose event
-    budget ran out."""
+    ``A_dense``, ``Q`` as in :func:`tableau`; ``cross``: steps across events of kind 2 stand
+    (:func:`_substep`). Returns the number of sub-steps whose event budget ran out."""
     B, nx = X.shape
     ng = kind.size
     K = np.empty((b.size + A_dense.shape[0], nx))
@@ -382,8 +453,8 @@ def advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_d
         for m in range(nx):
             x[m] = X[i, m]
         for _ in range(n_sub):
-            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, K,
-                            F, bufs, g, W):
+            if not _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q,
+                            cross, K, F, bufs, g, W):
                 failures += 1
         for m in range(nx):
             X[i, m] = x[m]
@@ -414,9 +485,9 @@ def make_kernels(rhs, guard, jump) -> HybridKernels:
     process (a fraction of a second: the integrator itself is cached)."""
 
     @nb.njit
-    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, W):
+    def advance(X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense, Q, cross, W):
         return advance_batch(rhs, guard, jump, X, U, P, h, n_sub, nc, kind, ttol, A, b, A_dense,
-                             Q, W)
+                             Q, cross, W)
 
     @nb.njit
     def derivatives(X, U, P, W, DX):
@@ -441,7 +512,8 @@ class HybridPlant(Plant):
     n_continuous : int
         Number of continuous states (the first entries of the state).
     guard_kinds : sequence of int
-        0 (continuous event) or 1 (discontinuous event) per guard.
+        0 (continuous event), 2 (continuous event whose reset changes the right-hand side at
+        second order in time only) or 1 (discontinuous event) per guard (module docstring).
     work_shape : tuple of int
         Shape of the scratch array passed to the jitted functions.
     max_step : float
@@ -548,7 +620,8 @@ class HybridPlant(Plant):
         tab = self._tableau
         failures = self._kernels.advance(X, U, self._params, float(h), n_sub,
                                          self.n_continuous, self._kinds, self.event_tolerance,
-                                         tab[0], tab[1], tab[4], tab[5], self._work)
+                                         tab[0], tab[1], tab[4], tab[5],
+                                         tab[3] <= CROSSING_MAX_ORDER, self._work)
         if failures:
             warnings.warn(f"{failures} integration step(s) of {type(self).__name__} needed more "
                           f"than {MAX_EVENT_ITERATIONS} event iterations and were completed "
