@@ -18,8 +18,12 @@ files of ``flexrobust/models`` before running; installed copies are not affected
 from __future__ import annotations
 
 import numba as nb
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["kernel"]
+__all__ = ["kernel", "matrix_view"]
 
 
 def kernel(*signature, inline: bool = False):
@@ -30,3 +34,36 @@ def kernel(*signature, inline: bool = False):
     if inline:
         options["inline"] = "always"
     return nb.njit(*signature, **options)
+
+
+@intrinsic
+def matrix_view(typingctx, vector, start, n_rows, n_cols):
+    """``vector[start:start + n_rows * n_cols].reshape((n_rows, n_cols))`` of a C-contiguous
+    1-D array as a C-contiguous view, built directly. numba's ``reshape`` calls a C helper
+    that handles any strides; for the (3, 25) chain block of a parameter vector it cost 21 of
+    the 375 ns of the flexible-joint robot's right-hand side, this view 1.5 ns. Like numba's
+    indexing, it does not check bounds: the caller's layout guarantees them."""
+    if not (isinstance(vector, types.Array) and vector.ndim == 1 and vector.layout == "C"):
+        return None
+    matrix = types.Array(vector.dtype, 2, "C")
+    signature = matrix(vector, start, n_rows, n_cols)
+
+    def codegen(context, builder, sig, args):
+        source = make_array(sig.args[0])(context, builder, args[0])
+        view = make_array(matrix)(context, builder)
+        intp = context.get_value_type(types.intp)
+        first, rows, cols = (context.cast(builder, value, ty, types.intp)
+                             for value, ty in zip(args[1:], sig.args[1:]))
+        itemsize = context.get_constant(types.intp, context.get_abi_sizeof(
+            context.get_data_type(vector.dtype)))
+        populate_array(view, data=builder.gep(source.data, [first]),
+                       shape=cgutils.pack_array(builder, [rows, cols], ty=intp),
+                       strides=cgutils.pack_array(builder, [builder.mul(cols, itemsize),
+                                                            itemsize], ty=intp),
+                       itemsize=itemsize, meminfo=source.meminfo, parent=source.parent)
+        result = view._getvalue()
+        if context.enable_nrt:
+            context.nrt.incref(builder, matrix, result)
+        return result
+
+    return signature, codegen

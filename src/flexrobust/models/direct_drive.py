@@ -56,7 +56,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import DimensionError, InputError, ModelError
-from ._jit import kernel
+from ._jit import kernel, matrix_view
 from .hybrid_rk import GUARD_SIG, JUMP_SIG, RHS_SIG, HybridPlant, make_kernels
 from .serial_chain import (CHAIN_COLUMNS, WORK_COLUMNS, SerialChain, chain_dynamics,
                            chain_potential_energy, cholesky_solve)
@@ -163,7 +163,7 @@ def _arm_layout(p):
 @kernel(RHS_SIG)
 def _arm_rhs(x, u, p, dx, w):
     n, c0, g0, i0, k0, b0 = _arm_layout(p)
-    chain = p[c0:g0].reshape((n, CHAIN_COLUMNS))
+    chain = matrix_view(p, c0, n, CHAIN_COLUMNS)
     M = w[n:2 * n]
     h = w[2 * n]
     rhs = w[2 * n + 1]
@@ -198,7 +198,7 @@ def _arm_energy(X, P, E):
         p = P[b] if P.shape[0] > 1 else P[0]
         x = X[b]
         n, c0, g0, i0, k0, b0 = _arm_layout(p)
-        chain = p[c0:g0].reshape((n, CHAIN_COLUMNS))
+        chain = matrix_view(p, c0, n, CHAIN_COLUMNS)
         M = np.empty((n, n))
         h = np.empty(n)
         chain_dynamics(chain, p[g0:i0], x[0:n], x[n:2 * n], M, h, np.empty((n, WORK_COLUMNS)))

@@ -32,7 +32,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import DimensionError, InputError, ModelError
-from ._jit import kernel
+from ._jit import kernel, matrix_view
 from .harmonic_drive import (D_A1, D_A2, D_ASW, D_JM, D_KIND, D_KSW, D_N, D_RATIO,
                              DRIVE_GUARD_KINDS, DRIVE_LEN, DRIVE_MEMORY, FREE, KIND_TORQUE,
                              MEMORY_NAMES, HarmonicDriveJoint, HarmonicDriveParameters,
@@ -133,7 +133,7 @@ def _memory(x, p, n, i):
 @kernel(RHS_SIG)
 def _robot_rhs(x, u, p, dx, w):
     n, c0, g0, d0, b0 = _layout(p)
-    chain = p[c0:g0].reshape((n, CHAIN_COLUMNS))
+    chain = matrix_view(p, c0, n, CHAIN_COLUMNS)
     M = w[n:2 * n]
     h = w[2 * n]
     rhs = w[2 * n + 1]
@@ -208,7 +208,7 @@ def _robot_energy(X, P, E):
         p = P[b] if P.shape[0] > 1 else P[0]
         x = X[b]
         n, c0, g0, d0, b0 = _layout(p)
-        chain = p[c0:g0].reshape((n, CHAIN_COLUMNS))
+        chain = matrix_view(p, c0, n, CHAIN_COLUMNS)
         chain_dynamics(chain, p[g0:d0], x[0:n], x[2 * n:3 * n], M, h, w)
         dq = x[2 * n:3 * n]
         e = 0.5 * dq @ (M @ dq) + chain_potential_energy(chain, p[g0:d0], x[0:n])
