@@ -9,6 +9,16 @@ compiled without the runtime (numba's ``_nrt=False`` option) and borrow the arra
 caller, which owns them for the duration of the call. numba is pinned below 0.69 in
 ``pyproject.toml``; the option has been stable since numba 0.40.
 
+Inlining (``inline=True``, numba IR level): each jitted function is compiled on its own, and a
+call passes every array argument as its expanded descriptor (seven to nine machine words), so
+a call with a dozen arrays costs tens of nanoseconds, as much as the arithmetic of a small
+helper. The helpers of the integrator's sub-step, of the rigid-body passes and of the drive
+torques and guards are therefore inlined into their callers. Measured on the 256-member batch of
+``bench/bench_fjr_sim.py`` (RK3, a sample without events): 1270 ns per member and step before,
+885 ns after; the results are bitwise the same (the arithmetic is not reordered). The plants'
+own ``rhs``, ``guard`` and ``jump`` stay separate functions: the integrator calls them through
+function pointers, compiled once for all plants.
+
 Caching (``cache=True``): numba keys a cached function on its own source file only, so after
 editing a kernel that others call from another module (the drive kernels of
 ``harmonic_drive`` inside the robot's right-hand side), delete the ``__pycache__/*.nb[ic]``

@@ -123,7 +123,7 @@ ZERO_CROSSING_TIME = 1e-6
 _LOCKED = np.inf
 
 
-@kernel()
+@kernel(inline=True)
 def _tau_s(q, a1, a2, k_sw, a_sw):
     # 000 eq. (2.4) with the soft-windup correction K_sw(q) = -k_sw q exp(-(q/a_sw)^2)
     z = q / a_sw
@@ -143,7 +143,7 @@ def stiffness_energy(q, a1, a2, k_sw, a_sw):
     return 0.25 * a1 * q ** 4 + 0.5 * a2 * q * q + 0.5 * k_sw * a_sw * a_sw * (np.exp(-z * z) - 1.0)
 
 
-@kernel()
+@kernel(inline=True)
 def _tau_h(q, q_rev, tau_rev, s, a1, a2, k_sw, a_sw, B_f, gamma):
     # 000 eqs. (2.6)-(2.7): branch of direction s since the reversal point (q_rev, tau_rev)
     ts = _tau_s(q, a1, a2, k_sw, a_sw)
@@ -167,13 +167,13 @@ def _hysteresis_partials(q, q_rev, tau_rev, s, a1, a2, k_sw, a_sw, B_f, gamma):
     return slope + (s * B_f - f_rev) * dt, d_qrev, d_frev
 
 
-@kernel()
+@kernel(inline=True)
 def _current_command(u, blk):
     # 000 sec. 2.1.1: amplifier gain and current limit (constant while u is held)
     return min(max(blk[D_KA] * u, -blk[D_IS]), blk[D_IS])
 
 
-@kernel()
+@kernel(inline=True)
 def _voltage_rooms(u, dq_m, blk):
     """Room of the commanded current below the upper and above the lower supply-voltage
     limit ``(+-V_s - k_b dq_m)/r_m`` (000 sec. 2.1.1)."""
@@ -195,7 +195,7 @@ def amplifier_regime(u, dq_m, blk):
     return FREE
 
 
-@kernel()
+@kernel(inline=True)
 def _amplifier_current(u, dq_m, blk, mode):
     if mode > 0.0:
         return (blk[D_VS] - blk[D_KB] * dq_m) / blk[D_RM]
@@ -204,7 +204,7 @@ def _amplifier_current(u, dq_m, blk, mode):
     return _current_command(u, blk)
 
 
-@kernel()
+@kernel(inline=True)
 def drive_torques(blk, q_l, q_m, dq_l, dq_m, u, mem):
     """One drive (000 sec. 2.1) with memory ``mem = (q_rev, tau_rev, dir, friction mode,
     amplifier mode)``: ``(tau_link, tau_applied, tau_f, q, dq)``: torque on the link,
@@ -223,12 +223,12 @@ def drive_torques(blk, q_l, q_m, dq_l, dq_m, u, mem):
     return (r / N) * tf, tm - tf / N, tf, q, dq
 
 
-@kernel()
+@kernel(inline=True)
 def has_friction(blk):
     return blk[D_FC] > 0.0 or blk[D_FS] > 0.0
 
 
-@kernel()
+@kernel(inline=True)
 def motor_acceleration(blk, applied, dq_m, mode):
     """Wave-generator acceleration (000 eq. (2.3)): Coulomb friction in the direction of the
     friction mode plus viscous friction, or locked when stuck."""
@@ -240,7 +240,7 @@ def motor_acceleration(blk, applied, dq_m, mode):
     return (applied + coulomb - blk[D_BM] * dq_m) / blk[D_JM]
 
 
-@kernel()
+@kernel(inline=True)
 def drive_guards(blk, now, u, mem):
     """The three guards of one drive, ``>= 0`` until (0) the torsion reverses against the
     hysteresis branch, (1) a sliding motor's velocity reaches zero or a stuck motor's load

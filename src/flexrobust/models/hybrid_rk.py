@@ -144,7 +144,7 @@ def tableau(name: str):
     return TABLEAUX[name]
 
 
-@kernel()
+@kernel(inline=True)
 def _rk_step(rhs, x, u, p, h, nc, A, b, K, xs, out, w, k0_ready):
     """One explicit RK step of length ``h`` from ``x`` into ``out``; ``K[0]`` must hold
     ``f(x)`` when ``k0_ready``. Memory states (index >= nc) are copied."""
@@ -173,7 +173,7 @@ def _rk_step(rhs, x, u, p, h, nc, A, b, K, xs, out, w, k0_ready):
                 out[m] += hb * K[i, m]
 
 
-@kernel()
+@kernel(inline=True)
 def _hermite_rows(x0, f0, x1, f1, h, nc, F):
     """Rows ``F`` (:func:`_dense_state`) of the cubic Hermite interpolant of the interval
     ``[x0, x1]`` of length ``h`` with end slopes ``f0``, ``f1``."""
@@ -184,7 +184,7 @@ def _hermite_rows(x0, f0, x1, f1, h, nc, F):
         F[2, m] = 2.0 * dx - h * (f1[m] + f0[m])
 
 
-@kernel()
+@kernel(inline=True)
 def _dense_rows(rhs, x, u, p, h, nc, A_dense, Q, K, F, xs, w):
     """Rows ``F = h Q K`` (:func:`_dense_state`) of the dense output of the step from ``x`` of
     length ``h`` whose stages ``K[:s]`` :func:`_rk_step` left, after the extra stages
@@ -217,7 +217,7 @@ def _dense_rows(rhs, x, u, p, h, nc, A_dense, Q, K, F, xs, w):
     return Q.shape[0]
 
 
-@kernel()
+@kernel(inline=True)
 def _dense_state(x0, F, n_rows, theta, nc, out):
     """The dense output ``x0 + theta F_0 + theta (1 - theta) (F_1 + theta (F_2 + (1 - theta)
     (F_3 + ...)))`` of its first ``n_rows`` rows at ``theta`` in [0, 1] (memory from ``x0``)."""
@@ -231,7 +231,7 @@ def _dense_state(x0, F, n_rows, theta, nc, out):
         out[m] = x0[m] + y
 
 
-@kernel()
+@kernel(inline=True)
 def _guard_fraction(guard, xstart, x0, F, n_rows, nc, u, p, k, glo, ghi, tol, gs, xs, w):
     """Fraction ``theta`` in (0, 1] of an interval from ``x0`` at which guard ``k``, ``glo``
     at its start and ``ghi < 0`` at its end, crosses zero along the dense output ``F``
@@ -277,7 +277,7 @@ def _event_fraction(guard, xstart, x0, F, n_rows, nc, u, p, g0, g1, gs, xs, w):
     return best
 
 
-@kernel()
+@kernel(inline=True)
 def _first_violated(g, kind, want_kind):
     # index of the most negative guard (of the given kind, or any kind when want_kind < 0)
     k_best = -1
@@ -289,7 +289,7 @@ def _first_violated(g, kind, want_kind):
     return k_best
 
 
-@kernel()
+@kernel(inline=True)
 def _copy(src, dst):
     for m in range(src.size):
         dst[m] = src[m]
@@ -355,7 +355,7 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
     return hi, k
 
 
-@kernel()
+@kernel(inline=True)
 def _only_kind(g, kind, want_kind):
     # True when every violated guard is of the given kind
     for k in range(g.size):

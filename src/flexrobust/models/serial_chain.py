@@ -82,7 +82,7 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@kernel()
+@kernel(inline=True)
 def _joint_rotations(chain, q, w):
     # R_i = R0_i Rz(q_i): orientation of body i in the frame of body i-1
     for i in range(chain.shape[0]):
@@ -96,7 +96,7 @@ def _joint_rotations(chain, q, w):
             w[i, _WR + 3 * r + 2] = chain[i, _R0 + 3 * r + 2]
 
 
-@kernel()
+@kernel(inline=True)
 def _rnea_forward(chain, g, qd, qdd, w):
     """Forward pass of the RNEA with the rotations already in ``w``: omega, alpha and the
     origin acceleration of every body, stored in ``w``."""
@@ -207,7 +207,7 @@ def _composite_into_parent(chain, w, i):
     w[i - 1, _WC + 3] += m * p2 + h2
 
 
-@kernel()
+@kernel(inline=True)
 def _crba_columns(chain, w, M):
     """CRBA with the composite bodies in ``w``: column ``i`` of ``M`` is the force and moment
     a unit rotation rate about ``z_i`` requires from the composite body ``i..n``, transmitted
@@ -228,7 +228,7 @@ def _crba_columns(chain, w, M):
             M[i, k - 1] = m2
 
 
-@kernel()
+@kernel(inline=True)
 def chain_dynamics(chain, g, q, qd, M, h, w):
     """Mass matrix ``M(q)`` and nonlinear effects ``h = C(q, qd) qd + g(q)`` written into
     ``M[:n, :n]`` and ``h[:n]``; ``w`` is scratch of :func:`chain_work_shape` (at least ``n``
@@ -286,7 +286,7 @@ def chain_potential_energy(chain, g, q):
     return V
 
 
-@kernel()
+@kernel(inline=True)
 def cholesky_solve(M, b, x):
     """Solve ``M x = b`` for a symmetric positive definite ``M`` (overwritten by its Cholesky
     factor). Returns False when ``M`` is not positive definite (or not finite)."""
