@@ -264,3 +264,39 @@ def test_stacked_joints_advance_like_single_joints():
         x = x_next
     with pytest.raises(fr.InputError, match="same type and structure"):
         HarmonicDriveJoint.stack([joints[0], HarmonicDriveJoint()])
+
+
+def test_load_reversal_is_an_event_of_kind_2():
+    """The reversal guard is declared of kind 2 (hybrid_rk: RK3 lets steps across it stand):
+    its reset changes only the memory, and the right-hand side of the new branch differs from
+    the old branch's by O((t - t_e)^2) after the event, so halving the time since the reversal
+    quarters the difference (measured ratio close to 4)."""
+    from flexrobust.models import hybrid_rk as hr
+    from flexrobust.models.harmonic_drive import DRIVE_GUARD_KINDS, _joint_jump, _joint_rhs
+
+    joint = HarmonicDriveJoint()
+    assert DRIVE_GUARD_KINDS[0] == 2 and tuple(joint._kinds) == DRIVE_GUARD_KINDS
+    p, w, u = joint._params[0], joint._work, np.zeros(1)
+    # at rest at a torsion of 2 mrad on the virgin loading branch, sliding forwards: the
+    # flex spline pulls the motor back, so the torsion rate turns negative from here
+    x0 = np.array([2e-3 * joint.parameters.N, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0])
+    reversed_ = x0.copy()
+    _joint_jump(reversed_, 0, u, p, w)
+    np.testing.assert_array_equal(reversed_[:2], x0[:2])            # memory only
+    assert reversed_[4] == -1.0 and reversed_[2] == pytest.approx(2e-3)
+    A, b = hr.tableau("dop853")[:2]
+    K, xs = np.zeros((b.size, x0.size)), np.zeros(x0.size)
+    f_old, f_new = np.zeros(x0.size), np.zeros(x0.size)
+
+    def difference(t):
+        xt = np.zeros(x0.size)
+        hr._rk_step(_joint_rhs, x0, u, p, t, 2, A, b, K, xs, xt, w, False)   # old branch
+        assert xt[1] < 0.0
+        _joint_rhs(xt, u, p, f_old, w)
+        xt[2:] = reversed_[2:]
+        _joint_rhs(xt, u, p, f_new, w)
+        return abs(f_new[1] - f_old[1])
+
+    d1, d2 = difference(2e-5), difference(1e-5)
+    assert d1 > 0.0
+    assert 3.5 < d1 / d2 < 4.5
