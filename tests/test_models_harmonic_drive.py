@@ -300,3 +300,28 @@ def test_load_reversal_is_an_event_of_kind_2():
     d1, d2 = difference(2e-5), difference(1e-5)
     assert d1 > 0.0
     assert 3.5 < d1 / d2 < 4.5
+
+
+def test_rk3_keeps_its_order_across_the_load_reversals_of_the_joint():
+    """RK3 lets its steps across the joint's load reversals stand (kind 2); under a 20 Hz
+    command with 20 reversals in 0.5 s the motor angle still converges at order 3 against a
+    fine DOP853 reference (measured: 3.7e-6 and 4.0e-7 rad at 0.2 and 0.1 ms steps)."""
+
+    def run(joint):
+        x, path, reversals = joint.initial_state(), [], 0
+        for k in range(500):
+            s = x[4]
+            x = joint.advance(x, np.array([2.0 * np.sin(2 * np.pi * 20.0 * k * 1e-3)]), 1e-3)
+            reversals += x[4] != s
+            path.append(x[0])
+        return np.array(path), reversals
+
+    reference, n_reversals = run(HarmonicDriveJoint(max_step=2.5e-5, event_tolerance=1e-13))
+    assert n_reversals >= 20
+    errors = []
+    for step in (2e-4, 1e-4):
+        path, reversals = run(HarmonicDriveJoint(max_step=step, method="rk3"))
+        assert reversals == n_reversals
+        errors.append(np.abs(path - reference).max())
+    assert errors[0] < 1e-5
+    assert np.log2(errors[0] / errors[1]) > 2.5

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from flexrobust.errors import InputError
 from flexrobust.models import hybrid_rk as hr
 
 ZETA = 0.1
@@ -54,8 +55,8 @@ class _OneGuardPlant(hr.HybridPlant):
 
 class _ReversingOscillator(_OneGuardPlant):
     """Swings about +-CENTRE, the sign flipping at every velocity reversal (a continuous
-    event of kind 0, like a hysteresis reversal): from rest at -1 the turning points are at
-    t = k pi with |x| = 1 + 2 CENTRE k."""
+    event of kind 0: the force jumps by 2 CENTRE, like Coulomb friction reversing with the
+    velocity): from rest at -1 the turning points are at t = k pi with |x| = 1 + 2 CENTRE k."""
 
     state_names = ("x", "v", "s")
     KERNELS = hr.make_kernels(_reversing_rhs, _reversing_guard, _reversing_jump)
@@ -413,14 +414,34 @@ class _TwoBranchOscillators(hr.HybridPlant):
 
 
 def test_several_events_of_kind_2_in_one_step_are_reset_independently():
-    """Both copies reverse in the same steps (the second starts 1e-9 further out; a half
-    swing lasts pi / sqrt(k) at any amplitude): each reset keeps the other's memory, and each
-    copy ends as the single oscillator does (the second to its offset)."""
-    single = _run_branch(_BranchOscillator(0.025, "rk3"))[0]
-    x = np.r_[START[:2], START[:2], START[2:], START[2:]]
-    x[2] -= 1e-9
-    plant = _TwoBranchOscillators(0.025)
-    for _ in range(20):
-        x = plant.advance(x, np.zeros(1), 0.5)
-    np.testing.assert_allclose(x[[0, 1, 4, 5, 6]], single, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(x[[2, 3, 7, 8, 9]], single, rtol=0, atol=1e-8)
+    """Copy 1 starts with a small velocity, so that its reversals fall 0.8 ms before those of
+    copy 0 (at rest), inside the same steps: each reset is taken at its own root and keeps the
+    other copy's memory, and each copy ends as the single oscillator from its start does."""
+    start1 = START.copy()
+    start1[1] = 8e-4               # as if it had left its turning point 0.8 ms earlier
+    h = 0.025
+    singles = []
+    for start in (START, start1):
+        x, flips = start.copy(), []
+        single = _BranchOscillator(h, "rk3")
+        for k in range(400):
+            s = x[-1]
+            x = single.advance(x, np.zeros(1), h)
+            if x[-1] != s:
+                flips.append(k)
+        singles.append((x, flips))
+    assert singles[0][1] == singles[1][1] and len(singles[0][1]) == 3    # the same steps
+    x = np.r_[START[:2], start1[:2], START[2:], start1[2:]]
+    plant = _TwoBranchOscillators(h)
+    for _ in range(400):
+        x = plant.advance(x, np.zeros(1), h)
+    np.testing.assert_allclose(x[[0, 1, 4, 5, 6]], singles[0][0], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(x[[2, 3, 7, 8, 9]], singles[1][0], rtol=0, atol=1e-13)
+
+
+def test_guard_kinds_other_than_0_1_2_are_rejected():
+    class Kind3(_BranchOscillator):
+        KIND = 3
+
+    with pytest.raises(InputError, match="guard kinds must be 0, 1 or 2"):
+        Kind3(0.1, "rk3")

@@ -53,9 +53,10 @@ def matrix_view(typingctx, vector, start, n_rows, n_cols):
     that handles any strides; for the (3, 25) chain block of a parameter vector it cost 21 of
     the 375 ns of the flexible-joint robot's right-hand side, this view 1.5 ns. Like numba's
     indexing, it does not check bounds: the caller's layout guarantees them."""
-    if not (isinstance(vector, types.Array) and vector.ndim == 1 and vector.layout == "C"):
+    if not (isinstance(vector, types.Array) and vector.ndim == 1 and vector.layout == "C"
+            and all(isinstance(arg, types.Integer) for arg in (start, n_rows, n_cols))):
         return None
-    matrix = types.Array(vector.dtype, 2, "C")
+    matrix = vector.copy(ndim=2, layout="C")            # keeps the read-only flag
     signature = matrix(vector, start, n_rows, n_cols)
 
     def codegen(context, builder, sig, args):

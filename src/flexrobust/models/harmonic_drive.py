@@ -248,7 +248,7 @@ def drive_guards(blk, now, u, mem):
     ``(q_l, q_m, dq_l, dq_m)``. Each mode's right-hand side continues smoothly past its guard
     (events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`); the reversal is of kind 2: at
     zero torsion rate the new branch leaves the reversal point with the old branch's torque
-    (000 eq. (2.7) at ``q = q*``), so the two branches differ by O((t - t_e)^2) after it. The
+    (000 eq. (2.6) at ``q = q*``), so the two branches differ by O((t - t_e)^2) after it. The
     torques (the flex-spline curve) are evaluated only for a stuck motor, whose guard is its
     load."""
     dq = (now[3] - blk[D_RATIO] * now[2]) / blk[D_N]

@@ -30,20 +30,21 @@ negative over the step, the first event is located:
   reset is applied to the state there; the rest of the step is integrated in the new mode.
   An event state in error by O(h^(q+1)) (q the order of the dense output) at a bounded
   number of events per second keeps the global order of the method;
-- events of ``kind = 2`` are events of kind 0 whose reset changes memory states only, and
-  changes the right-hand side by O((t - t_e)^2) after the event time ``t_e``: the new mode's
-  right-hand side and its time derivative agree with the old one's at the event (a hysteresis
-  reversal: the guard is the torsion rate, the new branch leaves the reversal point with the
-  old branch's torque, so the two differ by O(slope jump x (q - q*)) = O((t - t_e)^2)). A
-  step integrated across such an event with the old mode is then off by O(h^3) in the rates;
-  at a bounded number of events per second that keeps a global order 3. So methods of order
-  at most ``CROSSING_MAX_ORDER`` (RK3) let the step stand and only reset the memory, taken at
-  the event's root on the dense output as for kind 0 (half the cost of an event step: no
-  re-integration of the rest of the step), when all events of the step are of kind 2; higher
-  orders and steps with other events treat them as kind 0. The memory such a reset writes must
-  be stationary at the event (the reversal point: the torsion rate is zero there), so that an
-  event time off by dt moves it by O(dt^2) only: these roots are bracketed to 1e-6 of the
-  step;
+- events of ``kind = 2`` are events of kind 0 whose reset changes memory states only (each
+  event its own entries), and changes the right-hand side by O((t - t_e)^2) after the event
+  time ``t_e``: the new mode's right-hand side and its time derivative agree with the old
+  one's at the event (a hysteresis reversal: the guard is the torsion rate, the new branch
+  leaves the reversal point with the old branch's torque, so the two differ by
+  O(slope jump x (q - q*)) = O((t - t_e)^2)). A step integrated across such an event with
+  the old mode is then off by O(h^3) in the rates; at a bounded number of events per second
+  that keeps a global order 3. So methods of order at most ``CROSSING_MAX_ORDER`` (RK3) let
+  the step stand and only reset the memory, taken at the event's root on the dense output as
+  for kind 0 (half the cost of an event step: no re-integration of the rest of the step),
+  when all events of the step are of kind 2; higher orders and steps with other events treat
+  them as kind 0. The memory such a reset writes must be stationary at the event (the
+  reversal point: the torsion rate is zero there, up to the guard's rate tolerance), so that
+  an event time off by dt moves it by O(dt^2) only; these roots are bracketed to
+  ``CROSSING_ROOT_TOLERANCE`` of the step;
 - events of ``kind = 1`` change the right-hand side by themselves, by a jump (Coulomb
   friction switching) or a kink (a current or voltage limit becoming active, breakaway from
   stiction); they are bracketed by re-integrating from the start of the step to trial times
@@ -53,8 +54,10 @@ negative over the step, the first event is located:
   reset is applied at the end of a bracket shorter than the event-time tolerance ``ttol``,
   so that a switch is never integrated across by more than ``ttol``.
 
-The reset is applied at a state just past the guard, so the guards of the new mode start
-non-negative. Between events the tableau's order holds; the tests measure it.
+The reset is applied at a state just past the guard (for kind 2 in a step that stands, the
+memory it writes there goes into the state at the step's end), so the guards of the new mode
+start non-negative.
+Between events the tableau's order holds; the tests measure it.
 
 References: E. Hairer, S. P. Norsett, G. Wanner, *Solving Ordinary Differential Equations I*,
 2nd ed., Springer 1993, sec. II.5 (DOP853) and II.6 (event location); A. Ralston, "Runge-Kutta
@@ -128,8 +131,9 @@ MAX_EVENT_ITERATIONS = 1000
 ROOT_TOLERANCE = 1e-13
 #: the same for events of kind 2 in a step that stands: their reset does not change the
 #: right-hand side at first order, and the torsion rate is zero at a reversal, so an event
-#: time off by dt puts only O(dt^2) into the reversal point (1e-6 of a 1 ms step: 1e-18 rad
-#: at the bench's torsion accelerations of a few rad/s^2)
+#: time off by dt puts only |q''| dt^2 / 2 into the reversal point: formally O(h^2) for a
+#: bracket in fractions of the step h, but with the constant 1e-12; for a 1 ms step at
+#: torsion accelerations of order 100 rad/s^2, below 1e-16 rad
 CROSSING_ROOT_TOLERANCE = 1e-6
 #: methods of at most this order let steps across events of kind 2 stand (module docstring)
 CROSSING_MAX_ORDER = 3
@@ -300,8 +304,8 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
             xe, xs, gl, ge, gs, w):
     """Locate the first event of the step ``x -> xb`` (length ``H``, guards ``g1``).
 
-    Continuous events only (kind 0: the old right-hand side continues smoothly past them, so
-    the step is accurate across them): the event is the root of its guard along the step's
+    Continuous events only (kinds 0 and 2: the old right-hand side continues smoothly past
+    them, so the step is accurate across them): the event is the root of its guard along the step's
     dense output (:func:`_dense_rows`), whose state there is accurate to the method's order;
     no re-integration. A discontinuous event (kind 1): bracketing by re-integration from ``x``
     to trial times from the Hermite interpolant of the bracket, with bisection whenever a trial
@@ -397,10 +401,12 @@ def _substep(rhs, guard, jump, x, u, p, hs, nc, kind, ttol, A, b, A_dense, Q, cr
     g1, gl, ge, gs = g[0], g[1], g[2], g[3]
     # memory inconsistent with the motion at the start (e.g. a given initial state): reset now
     guard(x, x, u, p, gl, w)
-    if _first_violated(gl, kind, -1) >= 0:
-        for k in range(gl.size):
-            if gl[k] < 0.0:
-                jump(x, k, u, p, w)
+    reset = False
+    for k in range(gl.size):
+        if gl[k] < 0.0:
+            jump(x, k, u, p, w)
+            reset = True
+    if reset:
         guard(x, x, u, p, gl, w)
     rem = hs
     for _ in range(MAX_EVENT_ITERATIONS):
@@ -513,7 +519,8 @@ class HybridPlant(Plant):
         Number of continuous states (the first entries of the state).
     guard_kinds : sequence of int
         0 (continuous event), 2 (continuous event whose reset changes the right-hand side at
-        second order in time only) or 1 (discontinuous event) per guard (module docstring).
+        second order in time only, and writes only memory states of its own) or 1
+        (discontinuous event) per guard (module docstring).
     work_shape : tuple of int
         Shape of the scratch array passed to the jitted functions.
     max_step : float
@@ -539,6 +546,9 @@ class HybridPlant(Plant):
         self._params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
         self.n_continuous = int(n_continuous)
         self._kinds = np.asarray(guard_kinds, dtype=np.int64)
+        if not np.isin(self._kinds, (0, 1, 2)).all():
+            raise InputError(f"guard kinds must be 0, 1 or 2 (hybrid_rk module docstring); got "
+                             f"{list(guard_kinds)}")
         self._work = np.zeros(work_shape)
         self.max_step = float(max_step)
         self.event_tolerance = float(event_tolerance)
@@ -621,7 +631,7 @@ class HybridPlant(Plant):
         failures = self._kernels.advance(X, U, self._params, float(h), n_sub,
                                          self.n_continuous, self._kinds, self.event_tolerance,
                                          tab[0], tab[1], tab[4], tab[5],
-                                         tab[3] <= CROSSING_MAX_ORDER, self._work)
+                                         self.order <= CROSSING_MAX_ORDER, self._work)
         if failures:
             warnings.warn(f"{failures} integration step(s) of {type(self).__name__} needed more "
                           f"than {MAX_EVENT_ITERATIONS} event iterations and were completed "
