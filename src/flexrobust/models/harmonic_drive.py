@@ -123,7 +123,7 @@ ZERO_CROSSING_TIME = 1e-6
 _LOCKED = np.inf
 
 
-@kernel()
+@kernel(inline=True)
 def _tau_s(q, a1, a2, k_sw, a_sw):
     # 000 eq. (2.4) with the soft-windup correction K_sw(q) = -k_sw q exp(-(q/a_sw)^2)
     z = q / a_sw
@@ -143,7 +143,7 @@ def stiffness_energy(q, a1, a2, k_sw, a_sw):
     return 0.25 * a1 * q ** 4 + 0.5 * a2 * q * q + 0.5 * k_sw * a_sw * a_sw * (np.exp(-z * z) - 1.0)
 
 
-@kernel()
+@kernel(inline=True)
 def _tau_h(q, q_rev, tau_rev, s, a1, a2, k_sw, a_sw, B_f, gamma):
     # 000 eqs. (2.6)-(2.7): branch of direction s since the reversal point (q_rev, tau_rev)
     ts = _tau_s(q, a1, a2, k_sw, a_sw)
@@ -167,13 +167,13 @@ def _hysteresis_partials(q, q_rev, tau_rev, s, a1, a2, k_sw, a_sw, B_f, gamma):
     return slope + (s * B_f - f_rev) * dt, d_qrev, d_frev
 
 
-@kernel()
+@kernel(inline=True)
 def _current_command(u, blk):
     # 000 sec. 2.1.1: amplifier gain and current limit (constant while u is held)
     return min(max(blk[D_KA] * u, -blk[D_IS]), blk[D_IS])
 
 
-@kernel()
+@kernel(inline=True)
 def _voltage_rooms(u, dq_m, blk):
     """Room of the commanded current below the upper and above the lower supply-voltage
     limit ``(+-V_s - k_b dq_m)/r_m`` (000 sec. 2.1.1)."""
@@ -195,7 +195,7 @@ def amplifier_regime(u, dq_m, blk):
     return FREE
 
 
-@kernel()
+@kernel(inline=True)
 def _amplifier_current(u, dq_m, blk, mode):
     if mode > 0.0:
         return (blk[D_VS] - blk[D_KB] * dq_m) / blk[D_RM]
@@ -204,7 +204,7 @@ def _amplifier_current(u, dq_m, blk, mode):
     return _current_command(u, blk)
 
 
-@kernel()
+@kernel(inline=True)
 def drive_torques(blk, q_l, q_m, dq_l, dq_m, u, mem):
     """One drive (000 sec. 2.1) with memory ``mem = (q_rev, tau_rev, dir, friction mode,
     amplifier mode)``: ``(tau_link, tau_applied, tau_f, q, dq)``: torque on the link,
@@ -223,12 +223,12 @@ def drive_torques(blk, q_l, q_m, dq_l, dq_m, u, mem):
     return (r / N) * tf, tm - tf / N, tf, q, dq
 
 
-@kernel()
+@kernel(inline=True)
 def has_friction(blk):
     return blk[D_FC] > 0.0 or blk[D_FS] > 0.0
 
 
-@kernel()
+@kernel(inline=True)
 def motor_acceleration(blk, applied, dq_m, mode):
     """Wave-generator acceleration (000 eq. (2.3)): Coulomb friction in the direction of the
     friction mode plus viscous friction, or locked when stuck."""
@@ -240,14 +240,17 @@ def motor_acceleration(blk, applied, dq_m, mode):
     return (applied + coulomb - blk[D_BM] * dq_m) / blk[D_JM]
 
 
-@kernel()
+@kernel(inline=True)
 def drive_guards(blk, now, u, mem):
     """The three guards of one drive, ``>= 0`` until (0) the torsion reverses against the
     hysteresis branch, (1) a sliding motor's velocity reaches zero or a stuck motor's load
     exceeds breakaway, (2) the supply-voltage limit becomes active or inactive. ``now`` is
     ``(q_l, q_m, dq_l, dq_m)``. Each mode's right-hand side continues smoothly past its guard
-    (all events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`). The torques (the
-    flex-spline curve) are evaluated only for a stuck motor, whose guard is its load."""
+    (events of kind 0 in :mod:`~flexrobust.models.hybrid_rk`); the reversal is of kind 2: at
+    zero torsion rate the new branch leaves the reversal point with the old branch's torque
+    (000 eq. (2.6) at ``q = q*``), so the two branches differ by O((t - t_e)^2) after it. The
+    torques (the flex-spline curve) are evaluated only for a stuck motor, whose guard is its
+    load."""
     dq = (now[3] - blk[D_RATIO] * now[2]) / blk[D_N]
     g_rev = mem[2] * dq + REVERSAL_RATE_TOL if blk[D_BF] > 0.0 else 1.0
     g_fric = 1.0
@@ -269,8 +272,8 @@ def drive_guards(blk, now, u, mem):
     return g_rev, g_fric, g_amp
 
 
-#: the three guards of a drive are of kind 0 (see drive_guards)
-DRIVE_GUARDS = 3
+#: kinds (:mod:`~flexrobust.models.hybrid_rk`) of the three guards of a drive (drive_guards)
+DRIVE_GUARD_KINDS = (2, 0, 0)
 
 
 @kernel()
@@ -646,7 +649,7 @@ class HarmonicDriveJoint(HybridPlant):
         p[J_CS], p[J_JO] = sensor_damping, flange_inertia
         p[J_JL], p[J_BL] = link_inertia, link_damping
         super().__init__(_JOINT_KERNELS, p,
-                         n_continuous=2 * self._npos, guard_kinds=(0,) * DRIVE_GUARDS,
+                         n_continuous=2 * self._npos, guard_kinds=DRIVE_GUARD_KINDS,
                          work_shape=(1, 1),
                          max_step=self._default_step() if max_step is None else max_step,
                          event_tolerance=event_tolerance, method=method)
