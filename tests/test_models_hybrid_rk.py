@@ -268,13 +268,18 @@ def test_discontinuous_events_are_bracketed_and_keep_the_order(method, order, st
 STIFFNESS = (1.0, 2.25)     # loading (s = +1) and unloading (s = -1) stiffness of the branch
 
 
+@nb.njit
+def _branch_force(x, x_rev, f_rev, s):
+    # F = F* + k_s (x - x*): the branch of direction s from the reversal point (x*, F*)
+    return f_rev + (STIFFNESS[0] if s > 0.0 else STIFFNESS[1]) * (x - x_rev)
+
+
 @nb.njit(hr.RHS_SIG)
 def _branch_rhs(x, u, p, dx, w):
-    # x'' = -F, F = F* + k_s (x - x*): a spring whose branch starts at the reversal point
-    # (x*, F*) = (x[2], x[3]) with the stiffness of its direction s = x[4]; w counts the calls
-    k = STIFFNESS[0] if x[4] > 0.0 else STIFFNESS[1]
+    # x'' = -F: a spring whose branch starts at the reversal point (x*, F*) = (x[2], x[3])
+    # with the stiffness of its direction s = x[4]; w counts the calls
     dx[0] = x[1]
-    dx[1] = -(x[3] + k * (x[0] - x[2]))
+    dx[1] = -_branch_force(x[0], x[2], x[3], x[4])
     dx[2] = dx[3] = dx[4] = 0.0
     w[0, 0] += 1.0
 
@@ -287,8 +292,7 @@ def _branch_guard(x0, x, u, p, g, w):
 @nb.njit(hr.JUMP_SIG)
 def _branch_jump(x, k, u, p, w):
     # the new branch starts where the old one is: the force is continuous, its slope is not
-    force = x[3] + (STIFFNESS[0] if x[4] > 0.0 else STIFFNESS[1]) * (x[0] - x[2])
-    x[2], x[3], x[4] = x[0], force, -x[4]
+    x[2], x[3], x[4] = x[0], _branch_force(x[0], x[2], x[3], x[4]), -x[4]
 
 
 class _BranchOscillator(_OneGuardPlant):
@@ -377,9 +381,8 @@ def _two_branch_rhs(x, u, p, dx, w):
     # (x*, F*, s) at 4 + 3j ...
     for j in range(2):
         m = 4 + 3 * j
-        k = STIFFNESS[0] if x[m + 2] > 0.0 else STIFFNESS[1]
         dx[2 * j] = x[2 * j + 1]
-        dx[2 * j + 1] = -(x[m + 1] + k * (x[2 * j] - x[m]))
+        dx[2 * j + 1] = -_branch_force(x[2 * j], x[m], x[m + 1], x[m + 2])
         dx[m] = dx[m + 1] = dx[m + 2] = 0.0
 
 
@@ -392,7 +395,7 @@ def _two_branch_guard(x0, x, u, p, g, w):
 @nb.njit(hr.JUMP_SIG)
 def _two_branch_jump(x, k, u, p, w):
     m = 4 + 3 * k
-    force = x[m + 1] + (STIFFNESS[0] if x[m + 2] > 0.0 else STIFFNESS[1]) * (x[2 * k] - x[m])
+    force = _branch_force(x[2 * k], x[m], x[m + 1], x[m + 2])
     x[m], x[m + 1], x[m + 2] = x[2 * k], force, -x[m + 2]
 
 

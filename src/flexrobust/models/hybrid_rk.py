@@ -56,8 +56,7 @@ negative over the step, the first event is located:
 
 The reset is applied at a state just past the guard (for kind 2 in a step that stands, the
 memory it writes there goes into the state at the step's end), so the guards of the new mode
-start non-negative.
-Between events the tableau's order holds; the tests measure it.
+start non-negative. Between events the tableau's order holds; the tests measure it.
 
 References: E. Hairer, S. P. Norsett, G. Wanner, *Solving Ordinary Differential Equations I*,
 2nd ed., Springer 1993, sec. II.5 (DOP853) and II.6 (event location); A. Ralston, "Runge-Kutta
@@ -305,14 +304,15 @@ def _locate(rhs, guard, x, u, p, H, nc, kind, ttol, A, b, A_dense, Q, K, F, xb, 
     """Locate the first event of the step ``x -> xb`` (length ``H``, guards ``g1``).
 
     Continuous events only (kinds 0 and 2: the old right-hand side continues smoothly past
-    them, so the step is accurate across them): the event is the root of its guard along the step's
-    dense output (:func:`_dense_rows`), whose state there is accurate to the method's order;
-    no re-integration. A discontinuous event (kind 1): bracketing by re-integration from ``x``
-    to trial times from the Hermite interpolant of the bracket, with bisection whenever a trial
-    did not halve the bracket (as its far end integrated across the switch), until the bracket
-    is shorter than ``ttol`` or a trial ends past a continuous event only. On return ``xb``
-    holds the state at the end of the bracket (just past the event) and ``g1`` its guards;
-    returns ``(t_event, guard index)``. ``gl`` holds the guards at ``x`` on entry."""
+    them, so the step is accurate across them): the event is the root of its guard along the
+    step's dense output (:func:`_dense_rows`), whose state there is accurate to the method's
+    order; no re-integration. A discontinuous event (kind 1): bracketing by re-integration
+    from ``x`` to trial times from the Hermite interpolant of the bracket, with bisection
+    whenever a trial did not halve the bracket (as its far end integrated across the switch),
+    until the bracket is shorter than ``ttol`` or a trial ends past a continuous event only.
+    On return ``xb`` holds the state at the end of the bracket (just past the event) and ``g1``
+    its guards; returns ``(t_event, guard index)``. ``gl`` holds the guards at ``x`` on
+    entry."""
     if _first_violated(g1, kind, 1) < 0:
         n_rows = _dense_rows(rhs, x, u, p, H, nc, A_dense, Q, K, F, xs, w)
         theta = _event_fraction(guard, x, x, F, n_rows, nc, u, p, gl, g1, gs, xs, w)
@@ -527,8 +527,9 @@ class HybridPlant(Plant):
         Largest integration step [s]; :meth:`advance` splits longer steps.
     event_tolerance : float
         Event-time tolerance [s]: brackets of events of kind 1 are narrowed to it, and no
-        trial step of their location is shorter than a quarter of it (events of kind 0 are
-        located to 1e-13 of the step on its dense output).
+        trial step of their location is shorter than a quarter of it (events of kinds 0 and 2
+        are located on the dense output, to 1e-13 of the step, or to 1e-6 for kind 2 in a
+        step that stands).
     method : str
         Runge-Kutta tableau, ``"dop853"`` (order 8, default), ``"rk4"`` or ``"rk3"``
         (Ralston's, three right-hand sides per step).
